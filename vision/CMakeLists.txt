@@ -1,0 +1,12 @@
+# Algorithms: pure C++ on OpenCV and Eigen. No gRPC, no SQL, no proto.
+add_library(recognition_vision STATIC
+  image_io.cc
+  zernike.cc
+  scale_space.cc
+  homography.cc
+  planar_model.cc
+  planar_recognizer.cc)
+target_include_directories(recognition_vision PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(recognition_vision
+  PUBLIC opencv_core absl::status absl::statusor
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d Eigen3::Eigen)

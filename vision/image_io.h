@@ -1,0 +1,28 @@
+// Turning bytes that arrive over the wire into 8-bit gray images the recognisers work on.
+#ifndef RECOGNITION_VISION_IMAGE_IO_H_
+#define RECOGNITION_VISION_IMAGE_IO_H_
+
+#include <cstdint>
+#include <string_view>
+
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/statusor.h"
+
+namespace vision {
+
+// Decodes an encoded picture (PNG, JPEG, PGM, ...) into CV_8UC1. INVALID_ARGUMENT if the bytes are
+// empty or not a picture OpenCV can read, or if it has more than `max_pixels` pixels (checked from the
+// header before the pixels are decoded, so a decompression bomb costs nothing).
+absl::StatusOr<cv::Mat> DecodeGray(std::string_view bytes, int64_t max_pixels);
+
+enum class PixelLayout { kGray8, kBgr8, kRgb8, kBgra8 };
+
+// Copies a raw frame into CV_8UC1. `stride` 0 means packed. INVALID_ARGUMENT if a size is zero, the
+// frame has more than `max_pixels` pixels, the stride is shorter than a row, or `bytes` is too short.
+absl::StatusOr<cv::Mat> GrayFromRaw(std::string_view bytes, PixelLayout layout, int width, int height,
+                                    int stride, int64_t max_pixels);
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_IMAGE_IO_H_

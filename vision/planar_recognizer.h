@@ -1,0 +1,118 @@
+// Planar object recognition after Kim and Kweon (ICRA 2001): Harris corners in scale space, local
+// Zernike moments, probabilistic voting over all models at once, area-ratio outlier rejection, a robust
+// homography and verification. docs/architecture.md says where and why we depart from the paper.
+#ifndef RECOGNITION_VISION_PLANAR_RECOGNIZER_H_
+#define RECOGNITION_VISION_PLANAR_RECOGNIZER_H_
+
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/statusor.h"
+#include "vision/planar_model.h"
+
+namespace vision {
+
+enum class HomographyMethod {
+  kLmeds,   // least median of squares (the paper); breaks below 50 % inliers
+  kRansac,  // MSAC scoring of area-ratio-checked samples, then least-squares refinement
+  kMagsac,  // OpenCV's USAC_MAGSAC
+};
+
+enum class DescriptorKind {
+  kMagnitude,  // |Z_nm| / Z00: the paper
+  kPhase,      // phase-normalised moments: ours
+};
+
+// How the recogniser runs. Defaults are the measured best (docs/results.md); PaperOptions() is the
+// pipeline as published.
+struct PlanarOptions {
+  DescriptorKind descriptor = DescriptorKind::kPhase;
+  HomographyMethod homography = HomographyMethod::kMagsac;
+  int max_scene_features = 2000;   // strongest corners kept in a scene
+  int max_model_features = 1000;   // strongest corners kept when learning
+  float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables
+  double inlier_threshold_px = 4;  // reprojection distance of an inlier, scene pixels
+  int min_inliers = 8;
+  int max_instances = 8;           // per object
+  double decision_threshold = 0.5; // score at and above which a detection is present
+};
+
+// Kim and Kweon as published: Zernike magnitudes and LMedS.
+PlanarOptions PaperOptions();
+
+// Polled inside long loops; returning true aborts the call with CANCELLED.
+using StopRequested = std::function<bool()>;
+
+// Learns a model from a frontal gray image of a planar object `width_m` metres wide.
+// INVALID_ARGUMENT if the image is empty or smaller than 32x32, width_m is not finite and > 0, or the
+// image has too little texture for at least `min_inliers` features.
+absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m,
+                                             const PlanarOptions& options = {});
+
+struct PlanarCatalogueEntry {
+  std::string key;  // caller's identifier, returned in detections
+  std::shared_ptr<const PlanarModel> model;
+};
+
+// All models' features in one approximate-nearest-neighbour index. Immutable once built; build it once
+// per catalogue state and share it between threads.
+class PlanarCatalogue {
+ public:
+  // Indexes the descriptors `descriptor` selects.
+  static std::shared_ptr<const PlanarCatalogue> Build(std::vector<PlanarCatalogueEntry> entries,
+                                                      DescriptorKind descriptor);
+  ~PlanarCatalogue();
+
+  const std::vector<PlanarCatalogueEntry>& entries() const { return entries_; }
+  DescriptorKind descriptor() const { return descriptor_; }
+
+  struct Index;  // defined in the .cc: keeps OpenCV's flann out of this header
+  const Index& index() const { return *index_; }
+
+ private:
+  PlanarCatalogue() = default;
+  std::vector<PlanarCatalogueEntry> entries_;
+  DescriptorKind descriptor_ = DescriptorKind::kPhase;
+  std::unique_ptr<Index> index_;
+};
+
+struct PlanarDetection {
+  int entry = -1;  // index into the catalogue's entries()
+  double score = 0;  // in [0, 1]: 1 / (1 + NFA), see docs/architecture.md
+  bool present = false;
+  int instance = 0;
+  std::array<double, 9> homography{};  // row-major, model pixels -> scene pixels
+  std::array<Point2d, 4> outline{};     // model corners in the scene, clockwise from top-left
+  int inliers = 0;
+  int matches = 0;
+};
+
+struct PlanarTimings {
+  double features_ms = 0;
+  double match_ms = 0;
+  double verify_ms = 0;
+};
+
+struct PlanarRecognition {
+  // Present instances (best first) then, for every entry with none, its best rejected hypothesis
+  // (present = false, possibly with no homography: inliers 0).
+  std::vector<PlanarDetection> detections;
+  PlanarTimings timings;
+  int scene_features = 0;
+};
+
+// Recognises the catalogue's objects in a gray scene. The catalogue must have been built with
+// options.descriptor. CANCELLED if `stop` asks; INVALID_ARGUMENT for an empty scene or a descriptor
+// mismatch.
+absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalogue,
+                                                  const cv::Mat& gray, const PlanarOptions& options,
+                                                  const StopRequested& stop = {});
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_PLANAR_RECOGNIZER_H_

@@ -1,0 +1,47 @@
+// Zernike moments of a sampled disk. Z_nm = (n+1)/pi * sum f(x,y) conj(V_nm(x,y)) dA over the unit disk,
+// V_nm = R_nm(rho) exp(i m theta), for 0 <= m <= n, n - m even. Rotating the pattern by alpha multiplies
+// Z_nm by exp(-i m alpha): magnitudes are rotation invariant, and phases are after subtracting m times a
+// reference angle.
+#ifndef RECOGNITION_VISION_ZERNIKE_H_
+#define RECOGNITION_VISION_ZERNIKE_H_
+
+#include <complex>
+#include <span>
+#include <vector>
+
+namespace vision {
+
+// Index of (n, m) pairs in the order moments are stored: n ascending, then m ascending.
+struct ZernikeIndex {
+  int n = 0;
+  int m = 0;
+};
+
+// The basis of one disk sampling, precomputed once and shared (read-only) between threads.
+class ZernikeBasis {
+ public:
+  // `max_order` >= 0; `diameter` >= 2 samples across the disk. Pixel (r, c) of a diameter x diameter
+  // patch maps to the unit disk point ((c + 0.5) / (diameter / 2) - 1, (r + 0.5) / (diameter / 2) - 1);
+  // pixels whose centre lies outside the disk are ignored.
+  ZernikeBasis(int max_order, int diameter);
+
+  int max_order() const { return max_order_; }
+  int diameter() const { return diameter_; }
+  // Number of (n, m) moments: index().size().
+  int size() const { return static_cast<int>(index_.size()); }
+  const std::vector<ZernikeIndex>& index() const { return index_; }
+
+  // Moments of a row-major diameter x diameter patch. `out` has size() elements.
+  void Compute(std::span<const float> patch, std::span<std::complex<float>> out) const;
+
+ private:
+  int max_order_;
+  int diameter_;
+  std::vector<ZernikeIndex> index_;
+  std::vector<int> disk_pixels_;                 // patch offsets inside the disk
+  std::vector<std::complex<float>> conj_basis_;  // size() x disk_pixels_.size(), scaled by (n+1)/pi dA
+};
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_ZERNIKE_H_
