@@ -1,1 +1,244 @@
-// Being written.
+#include "vision/homography.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include <Eigen/Dense>
+#include <opencv2/calib3d.hpp>
+
+namespace vision {
+namespace {
+
+using Matrix3 = Eigen::Matrix3d;
+
+Homography ToArray(const Matrix3& m) {
+  const Matrix3 n = m / m(2, 2);
+  Homography h;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) h[r * 3 + c] = n(r, c);
+  return h;
+}
+
+// Squared forward transfer error, or infinity when the point maps behind the camera.
+double SquaredError(const Homography& h, const Point2d& m, const Point2d& s) {
+  Point2d p;
+  if (!Apply(h, m, &p)) return std::numeric_limits<double>::infinity();
+  const double dx = p.x - s.x, dy = p.y - s.y;
+  return dx * dx + dy * dy;
+}
+
+// Similarity taking the points to centroid 0 and mean distance sqrt(2) (Hartley normalisation).
+Matrix3 Normaliser(std::span<const Point2d> points, std::span<const int> subset) {
+  double cx = 0, cy = 0;
+  for (int i : subset) cx += points[i].x, cy += points[i].y;
+  cx /= subset.size();
+  cy /= subset.size();
+  double spread = 0;
+  for (int i : subset) spread += std::hypot(points[i].x - cx, points[i].y - cy);
+  spread /= subset.size();
+  const double s = spread > 1e-12 ? std::sqrt(2.0) / spread : 1.0;
+  Matrix3 t;
+  t << s, 0, -s * cx, 0, s, -s * cy, 0, 0, 1;
+  return t;
+}
+
+// Direct linear transform over `subset` (>= 4 correspondences); false if degenerate.
+bool FitDlt(std::span<const Point2d> model, std::span<const Point2d> scene, std::span<const int> subset,
+            Homography* out) {
+  const Matrix3 tm = Normaliser(model, subset);
+  const Matrix3 ts = Normaliser(scene, subset);
+  Eigen::Matrix<double, 9, 9> ata = Eigen::Matrix<double, 9, 9>::Zero();
+  for (int i : subset) {
+    const Eigen::Vector3d m = tm * Eigen::Vector3d(model[i].x, model[i].y, 1);
+    const Eigen::Vector3d s = ts * Eigen::Vector3d(scene[i].x, scene[i].y, 1);
+    Eigen::Matrix<double, 9, 1> r1, r2;
+    r1 << m.x(), m.y(), 1, 0, 0, 0, -s.x() * m.x(), -s.x() * m.y(), -s.x();
+    r2 << 0, 0, 0, m.x(), m.y(), 1, -s.y() * m.x(), -s.y() * m.y(), -s.y();
+    ata += r1 * r1.transpose() + r2 * r2.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(ata);
+  if (eig.info() != Eigen::Success) return false;
+  // A unique solution has one (near) zero eigenvalue; a second one means a degenerate configuration.
+  const auto& values = eig.eigenvalues();
+  if (values(1) < 1e-12 * std::max(1.0, values(8))) return false;
+  const Eigen::Matrix<double, 9, 1> v = eig.eigenvectors().col(0);
+  Matrix3 hn;
+  hn << v(0), v(1), v(2), v(3), v(4), v(5), v(6), v(7), v(8);
+  const Matrix3 h = ts.inverse() * hn * tm;
+  if (!h.allFinite() || std::abs(h(2, 2)) < 1e-12) return false;
+  *out = ToArray(h);
+  return true;
+}
+
+double SignedArea(const Point2d& a, const Point2d& b, const Point2d& c) {
+  return 0.5 * ((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x));
+}
+
+int CountInliers(const Homography& h, std::span<const Point2d> model, std::span<const Point2d> scene,
+                 double threshold2, std::vector<uint8_t>* mask) {
+  int count = 0;
+  mask->assign(model.size(), 0);
+  for (size_t i = 0; i < model.size(); ++i) {
+    if (SquaredError(h, model[i], scene[i]) <= threshold2) {
+      (*mask)[i] = 1;
+      ++count;
+    }
+  }
+  return count;
+}
+
+// Hypothesis search over area-ratio-checked minimal samples, scored by LMedS or MSAC.
+bool SampleSearch(std::span<const Point2d> model, std::span<const Point2d> scene,
+                  const HomographyOptions& options, Homography* best) {
+  const int n = static_cast<int>(model.size());
+  const double t2 = options.inlier_threshold_px * options.inlier_threshold_px;
+  std::mt19937 rng(options.seed);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  std::vector<double> errors(n);
+  double best_cost = std::numeric_limits<double>::infinity();
+  bool found = false;
+  int needed = options.max_iterations;
+  for (int it = 0; it < needed && it < options.max_iterations; ++it) {
+    std::array<int, 4> s;
+    for (int k = 0; k < 4; ++k) {
+      do s[k] = pick(rng);
+      while (std::find(s.begin(), s.begin() + k, s[k]) != s.begin() + k);
+    }
+    const std::array<Point2d, 4> ms{model[s[0]], model[s[1]], model[s[2]], model[s[3]]};
+    const std::array<Point2d, 4> ss{scene[s[0]], scene[s[1]], scene[s[2]], scene[s[3]]};
+    if (!AreaRatioConsistent(ms, ss, options.area_ratio_tolerance)) continue;
+    Homography h;
+    if (!FitDlt(model, scene, s, &h)) continue;
+    double cost = 0;
+    int inliers = 0;
+    for (int i = 0; i < n; ++i) {
+      errors[i] = SquaredError(h, model[i], scene[i]);
+      if (errors[i] <= t2) ++inliers;
+    }
+    if (options.method == HomographyMethod::kLmeds) {
+      std::nth_element(errors.begin(), errors.begin() + n / 2, errors.end());
+      cost = errors[n / 2];
+    } else {
+      for (double e : errors) cost += std::min(e, t2);
+    }
+    if (cost < best_cost) {
+      best_cost = cost;
+      *best = h;
+      found = true;
+      if (options.method == HomographyMethod::kRansac && inliers >= 4) {
+        // Standard adaptive stopping: enough samples that one was all-inlier with `confidence`.
+        const double w4 = std::pow(static_cast<double>(inliers) / n, 4);
+        if (w4 >= 1) break;
+        needed = static_cast<int>(std::ceil(std::log(1 - options.confidence) / std::log(1 - w4)));
+      }
+    }
+  }
+  return found;
+}
+
+}  // namespace
+
+bool Apply(const Homography& h, const Point2d& p, Point2d* out) {
+  const double w = h[6] * p.x + h[7] * p.y + h[8];
+  if (!(w > 1e-12)) return false;
+  out->x = (h[0] * p.x + h[1] * p.y + h[2]) / w;
+  out->y = (h[3] * p.x + h[4] * p.y + h[5]) / w;
+  return true;
+}
+
+bool AreaRatioConsistent(const std::array<Point2d, 4>& model, const std::array<Point2d, 4>& scene,
+                         double tolerance) {
+  static constexpr int kTriangles[4][3] = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};
+  std::array<double, 4> am, as;
+  for (int t = 0; t < 4; ++t) {
+    const auto& [a, b, c] = kTriangles[t];
+    am[t] = SignedArea(model[a], model[b], model[c]);
+    as[t] = SignedArea(scene[a], scene[b], scene[c]);
+    // Collinear triples give no homography; opposite signs mean a reflection, which no view gives.
+    if (std::abs(am[t]) < 1e-6 || std::abs(as[t]) < 1e-6 || (am[t] > 0) != (as[t] > 0)) return false;
+  }
+  const double ratio_model = am[1] / am[0];
+  const double ratio_scene = as[1] / as[0];
+  const double change = ratio_scene / ratio_model;
+  return change <= tolerance && change >= 1 / tolerance;
+}
+
+absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
+                                                 std::span<const Point2d> scene,
+                                                 const HomographyOptions& options) {
+  if (model.size() != scene.size() || model.size() < 4) {
+    return absl::NotFoundError("a homography needs at least 4 correspondences");
+  }
+  Homography h;
+  if (options.method == HomographyMethod::kMagsac) {
+    std::vector<cv::Point2f> m, s;
+    for (size_t i = 0; i < model.size(); ++i) {
+      m.emplace_back(static_cast<float>(model[i].x), static_cast<float>(model[i].y));
+      s.emplace_back(static_cast<float>(scene[i].x), static_cast<float>(scene[i].y));
+    }
+    cv::Mat found;
+    try {
+      found = cv::findHomography(m, s, cv::USAC_MAGSAC, options.inlier_threshold_px, cv::noArray(),
+                                 options.max_iterations, options.confidence);
+    } catch (const cv::Exception&) {
+      found.release();
+    }
+    if (found.empty()) return absl::NotFoundError("no homography fits the correspondences");
+    for (int i = 0; i < 9; ++i) h[i] = found.at<double>(i / 3, i % 3) / found.at<double>(2, 2);
+  } else if (!SampleSearch(model, scene, options, &h)) {
+    return absl::NotFoundError("no non-degenerate sample of 4 correspondences");
+  }
+  // Refit on the inliers until the set stops growing: the estimate the inliers support.
+  const double t2 = options.inlier_threshold_px * options.inlier_threshold_px;
+  HomographyFit fit;
+  fit.h = h;
+  fit.inliers = CountInliers(fit.h, model, scene, t2, &fit.inlier_mask);
+  for (int round = 0; round < 3 && fit.inliers >= 4; ++round) {
+    std::vector<int> subset;
+    for (size_t i = 0; i < fit.inlier_mask.size(); ++i)
+      if (fit.inlier_mask[i]) subset.push_back(static_cast<int>(i));
+    Homography refined;
+    if (!FitDlt(model, scene, subset, &refined)) break;
+    std::vector<uint8_t> mask;
+    const int inliers = CountInliers(refined, model, scene, t2, &mask);
+    if (inliers < fit.inliers) break;
+    const bool grew = inliers > fit.inliers;
+    fit.h = refined;
+    fit.inliers = inliers;
+    fit.inlier_mask = std::move(mask);
+    if (!grew) break;
+  }
+  return fit;
+}
+
+bool PlausibleOutline(const Homography& h, int model_width, int model_height, double min_side_px,
+                      double max_anisotropy) {
+  const std::array<Point2d, 4> corners{Point2d{0, 0}, Point2d{double(model_width), 0},
+                                       Point2d{double(model_width), double(model_height)},
+                                       Point2d{0, double(model_height)}};
+  std::array<Point2d, 4> q;
+  for (int i = 0; i < 4; ++i)
+    if (!Apply(h, corners[i], &q[i])) return false;
+  for (int i = 0; i < 4; ++i) {
+    const Point2d& a = q[i];
+    const Point2d& b = q[(i + 1) % 4];
+    const Point2d& c = q[(i + 2) % 4];
+    // Model corners run clockwise on screen (y down): every turn must stay positive.
+    if (SignedArea(a, b, c) <= 0) return false;
+    if (std::hypot(b.x - a.x, b.y - a.y) < min_side_px) return false;
+  }
+  // Singular values of the Jacobian at the model centre: how much the map stretches one way more
+  // than the other.
+  const double x = model_width / 2.0, y = model_height / 2.0;
+  const double w = h[6] * x + h[7] * y + h[8];
+  const double u = (h[0] * x + h[1] * y + h[2]) / w;
+  const double v = (h[3] * x + h[4] * y + h[5]) / w;
+  Eigen::Matrix2d j;
+  j << (h[0] - u * h[6]) / w, (h[1] - u * h[7]) / w, (h[3] - v * h[6]) / w, (h[4] - v * h[7]) / w;
+  const Eigen::Vector2d sv = Eigen::JacobiSVD<Eigen::Matrix2d>(j).singularValues();
+  return sv(1) > 1e-9 && sv(0) / sv(1) <= max_anisotropy;
+}
+
+}  // namespace vision

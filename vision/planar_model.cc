@@ -1,1 +1,120 @@
-// Being written.
+#include "vision/planar_model.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "vision/binary_codec.h"
+
+namespace vision {
+namespace {
+
+constexpr std::string_view kMagic = "ZPLM";
+constexpr uint32_t kFormatVersion = 1;
+constexpr uint32_t kMaxDescriptorDims = 1024;
+constexpr uint32_t kMaxImageSide = 1 << 16;
+
+absl::Status Malformed(std::string_view what) {
+  return absl::InvalidArgumentError(absl::StrCat("malformed planar model: ", std::string(what)));
+}
+
+bool Finite(float v) { return std::isfinite(v); }
+
+}  // namespace
+
+std::string EncodePlanarModel(const PlanarModel& model) {
+  ByteWriter w;
+  w.PutRaw(kMagic);
+  w.Put(kFormatVersion);
+  w.Put(static_cast<uint32_t>(model.image_width));
+  w.Put(static_cast<uint32_t>(model.image_height));
+  w.Put(model.width_m);
+  const uint32_t magnitude_dims =
+      model.features.empty() ? 0 : static_cast<uint32_t>(model.features[0].magnitude_descriptor.size());
+  const uint32_t phase_dims =
+      model.features.empty() ? 0 : static_cast<uint32_t>(model.features[0].phase_descriptor.size());
+  w.Put(magnitude_dims);
+  w.Put(phase_dims);
+  w.Put(static_cast<uint32_t>(model.features.size()));
+  for (const PlanarFeature& f : model.features) {
+    w.Put(f.x);
+    w.Put(f.y);
+    w.Put(f.scale);
+    w.Put(f.magnitude_stability);
+    w.Put(f.phase_stability);
+    for (float v : f.magnitude_descriptor) w.Put(v);
+    for (float v : f.phase_descriptor) w.Put(v);
+  }
+  w.Put(static_cast<uint32_t>(model.image_points.size()));
+  for (const Point2d& p : model.image_points) {
+    w.Put(p.x);
+    w.Put(p.y);
+  }
+  w.Put(static_cast<uint32_t>(model.cad_points.size()));
+  for (const Point3d& p : model.cad_points) {
+    w.Put(p.x);
+    w.Put(p.y);
+    w.Put(p.z);
+  }
+  w.PutBytes(model.cad_model);
+  return std::move(w).Finish();
+}
+
+absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
+  ByteReader r(bytes);
+  if (!r.Expect(kMagic)) return Malformed("not a planar model (bad magic)");
+  uint32_t version = 0;
+  if (!r.Get(&version)) return Malformed("truncated header");
+  if (version != kFormatVersion) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("planar model format version ", version, " is not supported (this build reads ",
+                     kFormatVersion, ")"));
+  }
+  PlanarModel model;
+  uint32_t width = 0, height = 0, magnitude_dims = 0, phase_dims = 0, count = 0;
+  if (!r.Get(&width) || !r.Get(&height) || !r.Get(&model.width_m) || !r.Get(&magnitude_dims) ||
+      !r.Get(&phase_dims) || !r.Get(&count)) {
+    return Malformed("truncated header");
+  }
+  if (width == 0 || height == 0 || width > kMaxImageSide || height > kMaxImageSide) {
+    return Malformed(absl::StrCat("image size ", width, "x", height));
+  }
+  if (!std::isfinite(model.width_m) || model.width_m <= 0) return Malformed("width_m");
+  if (magnitude_dims > kMaxDescriptorDims || phase_dims > kMaxDescriptorDims) {
+    return Malformed("descriptor size");
+  }
+  const size_t feature_bytes = sizeof(float) * (5 + magnitude_dims + phase_dims);
+  if (count > r.remaining() / feature_bytes) return Malformed("feature count exceeds the data");
+  model.image_width = static_cast<int>(width);
+  model.image_height = static_cast<int>(height);
+  model.features.resize(count);
+  for (PlanarFeature& f : model.features) {
+    f.magnitude_descriptor.resize(magnitude_dims);
+    f.phase_descriptor.resize(phase_dims);
+    bool ok = r.Get(&f.x) && r.Get(&f.y) && r.Get(&f.scale) && r.Get(&f.magnitude_stability) &&
+              r.Get(&f.phase_stability);
+    bool finite = Finite(f.x) && Finite(f.y) && Finite(f.scale) && Finite(f.magnitude_stability) &&
+                  Finite(f.phase_stability);
+    for (float& v : f.magnitude_descriptor) ok = ok && r.Get(&v), finite = finite && Finite(v);
+    for (float& v : f.phase_descriptor) ok = ok && r.Get(&v), finite = finite && Finite(v);
+    if (!ok) return Malformed("truncated features");
+    if (!finite) return Malformed("non-finite feature value");
+  }
+  uint32_t points = 0;
+  if (!r.Get(&points) || points > r.remaining() / (2 * sizeof(double))) {
+    return Malformed("image point count");
+  }
+  model.image_points.resize(points);
+  for (Point2d& p : model.image_points)
+    if (!r.Get(&p.x) || !r.Get(&p.y)) return Malformed("truncated image points");
+  if (!r.Get(&points) || points > r.remaining() / (3 * sizeof(double))) {
+    return Malformed("CAD point count");
+  }
+  model.cad_points.resize(points);
+  for (Point3d& p : model.cad_points)
+    if (!r.Get(&p.x) || !r.Get(&p.y) || !r.Get(&p.z)) return Malformed("truncated CAD points");
+  if (!r.GetBytes(&model.cad_model)) return Malformed("truncated CAD model");
+  if (r.remaining() != 0) return Malformed(absl::StrCat(r.remaining(), " trailing bytes"));
+  return model;
+}
+
+}  // namespace vision

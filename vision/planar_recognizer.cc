@@ -1,1 +1,421 @@
-// Being written.
+#include "vision/planar_recognizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <numbers>
+#include <numeric>
+
+#include <opencv2/flann.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "vision/scale_space.h"
+#include "vision/zernike.h"
+
+namespace vision {
+namespace {
+
+// Local Zernike moments: order and sampling of the disk, and the disk's radius in units of the
+// corner's integration scale. See docs/architecture.md for how they were chosen.
+constexpr int kMaxOrder = 8;
+constexpr int kDiskSamples = 24;
+constexpr double kSupport = 5.0;
+// The stability of a model feature is measured at its position and 1 octave pixel away on each axis.
+constexpr double kStabilityOffset = 1.0;
+// Probability of a match given a model the match does not belong to (the paper's epsilon).
+constexpr double kNoMatchProbability = 1e-3;
+constexpr int kFlannTrees = 4;
+constexpr int kFlannChecks = 64;
+
+const ZernikeBasis& Basis() {
+  static const ZernikeBasis basis(kMaxOrder, kDiskSamples);
+  return basis;
+}
+
+double MillisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+float Bilinear(const cv::Mat& img, double x, double y) {
+  x = std::clamp(x, 0.0, img.cols - 1.0);
+  y = std::clamp(y, 0.0, img.rows - 1.0);
+  const int x0 = std::min(static_cast<int>(x), img.cols - 2 < 0 ? 0 : img.cols - 2);
+  const int y0 = std::min(static_cast<int>(y), img.rows - 2 < 0 ? 0 : img.rows - 2);
+  const int x1 = std::min(x0 + 1, img.cols - 1), y1 = std::min(y0 + 1, img.rows - 1);
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = img.ptr<float>(y0);
+  const float* r1 = img.ptr<float>(y1);
+  return static_cast<float>((1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x1]) +
+                            fy * ((1 - fx) * r1[x0] + fx * r1[x1]));
+}
+
+// Zernike moments of the disk around `k`, displaced by (dx, dy) octave pixels.
+void DiskMoments(const ScaleSpace& space, const ScaleKeypoint& k, double dx, double dy,
+                 std::span<std::complex<float>> out) {
+  const cv::Mat& img = space.image(k.octave, k.level);
+  const double to_octave = std::ldexp(1.0, -k.octave);
+  const double cx = (k.x + 0.5) * to_octave - 0.5 + dx;
+  const double cy = (k.y + 0.5) * to_octave - 0.5 + dy;
+  const double radius = kSupport * space.sigma(k.level);
+  const double half = kDiskSamples / 2.0;
+  std::array<float, kDiskSamples * kDiskSamples> patch;
+  for (int r = 0; r < kDiskSamples; ++r) {
+    const double v = cy + ((r + 0.5) / half - 1) * radius;
+    for (int c = 0; c < kDiskSamples; ++c) {
+      patch[r * kDiskSamples + c] = Bilinear(img, cx + ((c + 0.5) / half - 1) * radius, v);
+    }
+  }
+  Basis().Compute(patch, out);
+}
+
+// The paper's descriptor: |Z_nm| / Z00 for n >= 1. Dividing by Z00 (the mean intensity) cancels a
+// gain; magnitudes cancel rotation.
+void MagnitudeDescriptor(std::span<const std::complex<float>> z, std::vector<float>* out) {
+  const float z00 = std::max(std::abs(z[0]), 1e-3f);
+  out->clear();
+  for (size_t k = 1; k < z.size(); ++k) out->push_back(std::abs(z[k]) / z00);
+}
+
+// Ours: Z_nm exp(-i m phi11) for n >= 1, with phi11 the phase of Z_11, scaled to unit length.
+// Rotating the pattern by a multiplies Z_nm by exp(-i m a) and turns phi11 by -a, so the product is
+// rotation invariant while keeping the phases that magnitudes throw away. Dropping Z00 removes an
+// intensity offset (every other basis function integrates to zero), the unit length a gain.
+void PhaseDescriptor(std::span<const std::complex<float>> z, std::vector<float>* out) {
+  const std::vector<ZernikeIndex>& index = Basis().index();
+  const float phi = std::arg(z[1]);  // index 1 is (n, m) = (1, 1)
+  out->clear();
+  for (size_t k = 1; k < z.size(); ++k) {
+    const std::complex<float> c = z[k] * std::polar(1.0f, -index[k].m * phi);
+    out->push_back(c.real());
+    if (index[k].m != 0 && k != 1) out->push_back(c.imag());
+  }
+  float norm = 0;
+  for (float v : *out) norm += v * v;
+  norm = std::sqrt(norm);
+  if (norm > 1e-12f)
+    for (float& v : *out) v /= norm;
+}
+
+float Distance(const std::vector<float>& a, const std::vector<float>& b) {
+  float d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(d);
+}
+
+const std::vector<float>& DescriptorOf(const PlanarFeature& f, DescriptorKind kind) {
+  return kind == DescriptorKind::kPhase ? f.phase_descriptor : f.magnitude_descriptor;
+}
+
+float StabilityOf(const PlanarFeature& f, DescriptorKind kind) {
+  return kind == DescriptorKind::kPhase ? f.phase_stability : f.magnitude_stability;
+}
+
+// log10 of the binomial tail P(X >= k), X ~ B(n, p).
+double Log10BinomialTail(int n, int k, double p) {
+  if (k <= 0) return 0;
+  if (k > n) return -std::numeric_limits<double>::infinity();
+  const double lp = std::log(p), lq = std::log1p(-p);
+  double max_term = -std::numeric_limits<double>::infinity();
+  std::vector<double> terms;
+  for (int j = k; j <= n; ++j) {
+    const double t = std::lgamma(n + 1.0) - std::lgamma(j + 1.0) - std::lgamma(n - j + 1.0) +
+                     j * lp + (n - j) * lq;
+    terms.push_back(t);
+    max_term = std::max(max_term, t);
+  }
+  double sum = 0;
+  for (double t : terms) sum += std::exp(t - max_term);
+  return (max_term + std::log(sum)) / std::numbers::ln10;
+}
+
+double Log10Choose(int n, int k) {
+  return (std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0)) /
+         std::numbers::ln10;
+}
+
+struct Correspondence {
+  int scene = 0;     // scene feature
+  int feature = 0;   // model feature
+  double weight = 0; // stability x similarity
+};
+
+}  // namespace
+
+struct PlanarCatalogue::Index {
+  cv::Mat descriptors;                       // one row per model feature, CV_32F
+  std::vector<std::pair<int, int>> owner;    // row -> (entry, feature)
+  std::unique_ptr<cv::flann::Index> flann;   // null when the catalogue has no features
+};
+
+PlanarOptions PaperOptions() {
+  PlanarOptions o;
+  o.descriptor = DescriptorKind::kMagnitude;
+  o.homography = HomographyMethod::kLmeds;
+  o.ratio_test = 1.0f;
+  return o;
+}
+
+absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m,
+                                             const PlanarOptions& options) {
+  if (gray.empty() || gray.type() != CV_8UC1) {
+    return absl::InvalidArgumentError("model image must be a non-empty 8-bit gray image");
+  }
+  if (gray.cols < 32 || gray.rows < 32) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model image is ", gray.cols, "x", gray.rows, "; at least 32x32 is needed"));
+  }
+  if (!std::isfinite(width_m) || width_m <= 0) {
+    return absl::InvalidArgumentError(absl::StrCat("width_m must be finite and > 0, got ", width_m));
+  }
+  const ScaleSpace space(gray);
+  const std::vector<ScaleKeypoint> corners =
+      space.DetectCorners(options.max_model_features, kSupport);
+  if (static_cast<int>(corners.size()) < options.min_inliers) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "model image has too little texture: ", corners.size(), " interest points, at least ",
+        options.min_inliers, " are needed"));
+  }
+  PlanarModel model;
+  model.image_width = gray.cols;
+  model.image_height = gray.rows;
+  model.width_m = width_m;
+  model.features.reserve(corners.size());
+  const double offsets[5][2] = {{0, 0},
+                                {kStabilityOffset, 0},
+                                {-kStabilityOffset, 0},
+                                {0, kStabilityOffset},
+                                {0, -kStabilityOffset}};
+  std::vector<std::complex<float>> z(Basis().size());
+  std::vector<float> sensitivity_magnitude, sensitivity_phase;
+  for (const ScaleKeypoint& k : corners) {
+    PlanarFeature f;
+    f.x = k.x;
+    f.y = k.y;
+    f.scale = k.sigma;
+    std::array<std::vector<float>, 5> mags, phases;
+    for (int p = 0; p < 5; ++p) {
+      DiskMoments(space, k, offsets[p][0], offsets[p][1], z);
+      MagnitudeDescriptor(z, &mags[p]);
+      PhaseDescriptor(z, &phases[p]);
+    }
+    // Sensitivity: the spread of the descriptor over the 5 positions (Kim and Kweon eq. 13).
+    auto spread = [](const std::array<std::vector<float>, 5>& d) {
+      std::vector<float> mean(d[0].size(), 0);
+      for (const auto& v : d)
+        for (size_t i = 0; i < v.size(); ++i) mean[i] += v[i] / 5;
+      float s = 0;
+      for (const auto& v : d) s += Distance(v, mean) * Distance(v, mean) / 5;
+      return std::sqrt(s);
+    };
+    sensitivity_magnitude.push_back(spread(mags));
+    sensitivity_phase.push_back(spread(phases));
+    f.magnitude_descriptor = std::move(mags[0]);
+    f.phase_descriptor = std::move(phases[0]);
+    model.features.push_back(std::move(f));
+  }
+  // Stability is inversely proportional to sensitivity; relative to the model's median so that it
+  // does not depend on the descriptor's units.
+  auto median = [](std::vector<float> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return std::max(v[v.size() / 2], 1e-9f);
+  };
+  const float median_magnitude = median(sensitivity_magnitude);
+  const float median_phase = median(sensitivity_phase);
+  for (size_t i = 0; i < model.features.size(); ++i) {
+    model.features[i].magnitude_stability = 1 / (1 + sensitivity_magnitude[i] / median_magnitude);
+    model.features[i].phase_stability = 1 / (1 + sensitivity_phase[i] / median_phase);
+  }
+  return model;
+}
+
+std::shared_ptr<const PlanarCatalogue> PlanarCatalogue::Build(
+    std::vector<PlanarCatalogueEntry> entries, DescriptorKind descriptor) {
+  std::shared_ptr<PlanarCatalogue> catalogue(new PlanarCatalogue());
+  catalogue->descriptor_ = descriptor;
+  catalogue->index_ = std::make_unique<Index>();
+  Index& index = *catalogue->index_;
+  int rows = 0, dims = 0;
+  for (const PlanarCatalogueEntry& e : entries) {
+    rows += static_cast<int>(e.model->features.size());
+    if (!e.model->features.empty()) dims = static_cast<int>(DescriptorOf(e.model->features[0], descriptor).size());
+  }
+  if (rows > 0 && dims > 0) {
+    index.descriptors.create(rows, dims, CV_32F);
+    int row = 0;
+    for (int e = 0; e < static_cast<int>(entries.size()); ++e) {
+      const std::vector<PlanarFeature>& features = entries[e].model->features;
+      for (int f = 0; f < static_cast<int>(features.size()); ++f, ++row) {
+        const std::vector<float>& d = DescriptorOf(features[f], descriptor);
+        std::copy(d.begin(), d.end(), index.descriptors.ptr<float>(row));
+        index.owner.emplace_back(e, f);
+      }
+    }
+    index.flann = std::make_unique<cv::flann::Index>(index.descriptors,
+                                                     cv::flann::KDTreeIndexParams(kFlannTrees));
+  }
+  catalogue->entries_ = std::move(entries);
+  return catalogue;
+}
+
+PlanarCatalogue::~PlanarCatalogue() = default;
+
+absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalogue,
+                                                  const cv::Mat& gray, const PlanarOptions& options,
+                                                  const StopRequested& stop) {
+  if (gray.empty() || gray.type() != CV_8UC1) {
+    return absl::InvalidArgumentError("scene must be a non-empty 8-bit gray image");
+  }
+  if (catalogue.descriptor() != options.descriptor) {
+    return absl::InvalidArgumentError("catalogue was built for another descriptor");
+  }
+  auto stopped = [&] { return stop && stop(); };
+  const auto cancelled = [] { return absl::CancelledError("recognition was cancelled"); };
+  PlanarRecognition result;
+  const int entries = static_cast<int>(catalogue.entries().size());
+
+  // 1. Interest points and their descriptors.
+  auto start = std::chrono::steady_clock::now();
+  const ScaleSpace space(gray);
+  const std::vector<ScaleKeypoint> corners = space.DetectCorners(options.max_scene_features, kSupport);
+  if (stopped()) return cancelled();
+  const PlanarCatalogue::Index& index = catalogue.index();
+  const int dims = index.descriptors.cols;
+  cv::Mat queries(static_cast<int>(corners.size()), std::max(dims, 1), CV_32F);
+  {
+    std::vector<std::complex<float>> z(Basis().size());
+    std::vector<float> d;
+    for (size_t i = 0; i < corners.size(); ++i) {
+      DiskMoments(space, corners[i], 0, 0, z);
+      if (options.descriptor == DescriptorKind::kPhase) {
+        PhaseDescriptor(z, &d);
+      } else {
+        MagnitudeDescriptor(z, &d);
+      }
+      if (static_cast<int>(d.size()) == dims) std::copy(d.begin(), d.end(), queries.ptr<float>(i));
+      if (i % 256 == 255 && stopped()) return cancelled();
+    }
+  }
+  result.scene_features = static_cast<int>(corners.size());
+  result.timings.features_ms = MillisecondsSince(start);
+
+  // 2. Matching: approximate nearest neighbours over all models at once, then the paper's
+  // probabilistic vote: log P(H | M_i) summed over scene features, epsilon where a match belongs to
+  // another model (a constant, so it drops out of the ranking).
+  start = std::chrono::steady_clock::now();
+  std::vector<std::vector<Correspondence>> matches(entries);
+  std::vector<double> log_likelihood(entries, 0);
+  if (index.flann && !corners.empty()) {
+    const bool ratio = options.ratio_test < 1.0f;
+    const int k = std::min(2, index.descriptors.rows);
+    cv::Mat neighbours, distances;
+    index.flann->knnSearch(queries, neighbours, distances, k, cv::flann::SearchParams(kFlannChecks));
+    if (stopped()) return cancelled();
+    // Similarity is relative to the scene's typical nearest distance, so it needs no units.
+    std::vector<float> nearest(distances.rows);
+    for (int q = 0; q < distances.rows; ++q) nearest[q] = std::sqrt(distances.at<float>(q, 0));
+    std::vector<float> sorted = nearest;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double typical = std::max(1e-9f, sorted[sorted.size() / 2]);
+    for (int q = 0; q < neighbours.rows; ++q) {
+      for (int j = 0; j < k; ++j) {
+        const int row = neighbours.at<int>(q, j);
+        if (row < 0 || row >= static_cast<int>(index.owner.size())) continue;
+        const double d = std::sqrt(distances.at<float>(q, j));
+        if (ratio) {
+          // Lowe's test: the nearest must be clearly nearer than the second; only it is kept.
+          if (j > 0 || k < 2 || d >= options.ratio_test * std::sqrt(distances.at<float>(q, 1))) break;
+        }
+        const auto [e, f] = index.owner[row];
+        const double stability = StabilityOf(catalogue.entries()[e].model->features[f],
+                                             options.descriptor);
+        const double similarity = 1 / (1 + d / typical);
+        matches[e].push_back({q, f, stability * similarity});
+        log_likelihood[e] += std::log(stability * similarity / kNoMatchProbability);
+      }
+    }
+  }
+  std::vector<int> order(entries);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return log_likelihood[a] > log_likelihood[b]; });
+  result.timings.match_ms = MillisecondsSince(start);
+
+  // 3. Verification, most probable model first: robust homography, a-contrario significance and a
+  // plausible outline; repeated on the remaining matches for further instances.
+  start = std::chrono::steady_clock::now();
+  HomographyOptions fit_options;
+  fit_options.method = options.homography;
+  fit_options.inlier_threshold_px = options.inlier_threshold_px;
+  const double inlier_probability =
+      std::min(0.5, std::numbers::pi * options.inlier_threshold_px * options.inlier_threshold_px /
+                        (static_cast<double>(gray.cols) * gray.rows));
+  const double log10_models = std::log10(std::max(1, entries));
+  std::vector<PlanarDetection> present, absent;
+  for (int e : order) {
+    if (stopped()) return cancelled();
+    const PlanarModel& model = *catalogue.entries()[e].model;
+    std::vector<Correspondence> remaining = matches[e];
+    PlanarDetection best_rejected;
+    best_rejected.entry = e;
+    best_rejected.matches = static_cast<int>(remaining.size());
+    int instances = 0;
+    while (instances < options.max_instances &&
+           static_cast<int>(remaining.size()) >= std::max(4, options.min_inliers)) {
+      std::vector<Point2d> model_points, scene_points;
+      for (const Correspondence& c : remaining) {
+        const PlanarFeature& f = model.features[c.feature];
+        model_points.push_back({f.x, f.y});
+        scene_points.push_back({corners[c.scene].x, corners[c.scene].y});
+      }
+      fit_options.seed = 0x5eed + instances;
+      const absl::StatusOr<HomographyFit> fit =
+          EstimateHomography(model_points, scene_points, fit_options);
+      if (!fit.ok()) break;
+      const int n = static_cast<int>(remaining.size());
+      // Number of false alarms: how many hypotheses this good would arise by chance if the matches
+      // were random (Moisan and Stival 2004). Score 1 / (1 + NFA) is 0.5 at one expected false alarm.
+      const double log10_nfa = log10_models + Log10Choose(n, 4) +
+                               Log10BinomialTail(n - 4, fit->inliers - 4, inlier_probability);
+      PlanarDetection d;
+      d.entry = e;
+      d.homography = fit->h;
+      d.inliers = fit->inliers;
+      d.matches = n;
+      d.instance = instances;
+      d.score = 1 / (1 + std::pow(10.0, std::min(log10_nfa, 300.0)));
+      const std::array<Point2d, 4> corners_model{
+          Point2d{0, 0}, Point2d{double(model.image_width), 0},
+          Point2d{double(model.image_width), double(model.image_height)},
+          Point2d{0, double(model.image_height)}};
+      bool mapped = true;
+      for (int c = 0; c < 4; ++c) mapped = mapped && Apply(fit->h, corners_model[c], &d.outline[c]);
+      const bool plausible = mapped && PlausibleOutline(fit->h, model.image_width,
+                                                        model.image_height, 8.0, 8.0);
+      d.present = plausible && d.inliers >= options.min_inliers &&
+                  d.score >= options.decision_threshold;
+      if (!d.present) {
+        if (d.score > best_rejected.score || best_rejected.inliers == 0) best_rejected = d;
+        best_rejected.present = false;
+        best_rejected.instance = 0;
+        break;
+      }
+      present.push_back(d);
+      ++instances;
+      // The next instance may only use matches this one does not explain.
+      std::vector<Correspondence> rest;
+      for (int i = 0; i < n; ++i)
+        if (!fit->inlier_mask[i]) rest.push_back(remaining[i]);
+      remaining = std::move(rest);
+    }
+    if (instances == 0) absent.push_back(best_rejected);
+  }
+  result.timings.verify_ms = MillisecondsSince(start);
+  std::stable_sort(present.begin(), present.end(),
+                   [](const PlanarDetection& a, const PlanarDetection& b) { return a.score > b.score; });
+  result.detections = std::move(present);
+  result.detections.insert(result.detections.end(), absent.begin(), absent.end());
+  return result;
+}
+
+}  // namespace vision

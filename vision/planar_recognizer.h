@@ -13,15 +13,10 @@
 #include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
+#include "vision/homography.h"
 #include "vision/planar_model.h"
 
 namespace vision {
-
-enum class HomographyMethod {
-  kLmeds,   // least median of squares (the paper); breaks below 50 % inliers
-  kRansac,  // MSAC scoring of area-ratio-checked samples, then least-squares refinement
-  kMagsac,  // OpenCV's USAC_MAGSAC
-};
 
 enum class DescriptorKind {
   kMagnitude,  // |Z_nm| / Z00: the paper

@@ -1,0 +1,63 @@
+// Robust homography estimation for planar recognition, and the geometric tests around it.
+#ifndef RECOGNITION_VISION_HOMOGRAPHY_H_
+#define RECOGNITION_VISION_HOMOGRAPHY_H_
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "vision/planar_model.h"
+
+namespace vision {
+
+// Row-major 3x3.
+using Homography = std::array<double, 9>;
+
+enum class HomographyMethod {
+  kLmeds,   // least median of squares (the paper); breaks below 50 % inliers
+  kRansac,  // MSAC scoring of area-ratio-checked samples, then least-squares refinement
+  kMagsac,  // OpenCV's USAC_MAGSAC, then the same refinement
+};
+
+struct HomographyOptions {
+  HomographyMethod method = HomographyMethod::kMagsac;
+  double inlier_threshold_px = 4;  // scene pixels
+  int max_iterations = 2000;
+  double confidence = 0.999;
+  // A sample is rejected when an area ratio changes by more than this factor between model and scene
+  // (Kim and Kweon III-D; affine maps preserve area ratios, mild perspective nearly does).
+  double area_ratio_tolerance = 2.0;
+  uint32_t seed = 0x5eed;
+};
+
+struct HomographyFit {
+  Homography h{};
+  std::vector<uint8_t> inlier_mask;  // one per correspondence
+  int inliers = 0;
+};
+
+// Fits model -> scene. NOT_FOUND when fewer than 4 correspondences or no non-degenerate sample.
+absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
+                                                 std::span<const Point2d> scene,
+                                                 const HomographyOptions& options);
+
+// Maps a point; returns false if it lands at or behind the line at infinity (w <= 0).
+bool Apply(const Homography& h, const Point2d& p, Point2d* out);
+
+// Whether four correspondences can come from one orientation-preserving map: every triangle of the
+// four keeps its orientation, and the ratio of areas A(p1 p2 p4) / A(p1 p2 p3) changes by at most
+// `tolerance` times.
+bool AreaRatioConsistent(const std::array<Point2d, 4>& model, const std::array<Point2d, 4>& scene,
+                         double tolerance);
+
+// A projected model outline a real view of a plane can give: all corners in front of the camera, a
+// convex quadrilateral with the model's orientation (not flipped), sides at least `min_side_px`, and
+// an aspect change of at most `max_anisotropy`.
+bool PlausibleOutline(const Homography& h, int model_width, int model_height, double min_side_px,
+                      double max_anisotropy);
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_HOMOGRAPHY_H_

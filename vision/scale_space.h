@@ -1,0 +1,59 @@
+// Harris corners in a Gaussian scale space with characteristic-scale selection (Harris-Laplace,
+// Mikolajczyk and Schmid 2001), the interest points of Kim and Kweon section III-B.
+#ifndef RECOGNITION_VISION_SCALE_SPACE_H_
+#define RECOGNITION_VISION_SCALE_SPACE_H_
+
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+namespace vision {
+
+struct ScaleSpaceOptions {
+  int levels_per_octave = 3;
+  double first_sigma = 2.0;     // integration scale of level 0, octave pixels
+  double derivation_ratio = 0.7; // derivation scale / integration scale
+  double harris_k = 0.04;
+  double min_response = 1e-7;   // scale-normalised Harris response on [0, 1] intensities
+  int min_octave_size = 24;     // octaves stop when the short side would be smaller
+};
+
+struct ScaleKeypoint {
+  float x = 0;      // input pixels
+  float y = 0;
+  float sigma = 0;  // integration scale, input pixels
+  float response = 0;
+  int octave = 0;
+  int level = 0;
+};
+
+// The smoothed octave images descriptors sample from, and the corners found in them.
+class ScaleSpace {
+ public:
+  // `gray` is CV_8UC1 and non-empty.
+  ScaleSpace(const cv::Mat& gray, const ScaleSpaceOptions& options = {});
+
+  int octaves() const { return static_cast<int>(levels_.size()); }
+  // The octave's image smoothed at the level's derivation scale, CV_32F in [0, 1].
+  const cv::Mat& image(int octave, int level) const { return levels_[octave][level + 1]; }
+  // Integration scale of `level` in octave pixels.
+  double sigma(int level) const;
+
+  // Corners that are spatial maxima of the Harris measure and maxima of the normalised Laplacian over
+  // neighbouring levels, strongest first, at most `max_keypoints`, at least `border` input pixels times
+  // their sigma inside the image.
+  std::vector<ScaleKeypoint> DetectCorners(int max_keypoints, double border) const;
+
+ private:
+  ScaleSpaceOptions options_;
+  int width_ = 0;
+  int height_ = 0;
+  // Per octave, levels -1 .. levels_per_octave (one extra on each side for scale selection).
+  std::vector<std::vector<cv::Mat>> levels_;
+  std::vector<std::vector<cv::Mat>> harris_;
+  std::vector<std::vector<cv::Mat>> laplacian_;
+};
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_SCALE_SPACE_H_
