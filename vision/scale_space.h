@@ -38,6 +38,8 @@ class ScaleSpace {
   const cv::Mat& image(int octave, int level) const { return levels_[octave][level + 1]; }
   // Integration scale of `level` in octave pixels.
   double sigma(int level) const;
+  // Derivation scale of `level` in octave pixels: the blur of image(octave, level).
+  double derivation(int level) const;
 
   // Corners that are spatial maxima of the Harris measure and maxima of the normalised Laplacian over
   // neighbouring levels, strongest first, at most `max_keypoints`, at least `border` input pixels times
@@ -46,12 +48,8 @@ class ScaleSpace {
 
  private:
   ScaleSpaceOptions options_;
-  int width_ = 0;
-  int height_ = 0;
   // Per octave, levels -1 .. levels_per_octave (one extra on each side for scale selection).
   std::vector<std::vector<cv::Mat>> levels_;
-  std::vector<std::vector<cv::Mat>> harris_;
-  std::vector<std::vector<cv::Mat>> laplacian_;
 };
 
 }  // namespace vision
