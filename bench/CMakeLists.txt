@@ -1,1 +1,25 @@
-# Filled in by its owner.
+# recog-bench: accuracy and speed of the planar recogniser against the paper's pipeline and a SIFT peer.
+# recog-microbench: Google Benchmark timings of the same stages on one 640x480 scene.
+
+add_library(recog_bench_planar STATIC
+  json_writer.cc
+  planar_dataset.cc
+  synthetic_scenes.cc
+  planar_eval.cc
+  sift_pipeline.cc
+  zernike_pipeline.cc
+  planar_report.cc
+  planar_runner.cc)
+target_include_directories(recog_bench_planar PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_definitions(recog_bench_planar PUBLIC
+  RECOG_OPENCV_DOC_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}")
+target_link_libraries(recog_bench_planar
+  PUBLIC recognition_vision opencv_core absl::status absl::statusor
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d absl::str_format)
+
+add_executable(recog-bench recog_bench_main.cc)
+target_link_libraries(recog-bench PRIVATE recog_bench_planar opencv_core)
+
+add_executable(recog-microbench planar_microbench.cc)
+target_link_libraries(recog-microbench PRIVATE
+  recog_bench_planar opencv_core opencv_imgproc opencv_imgcodecs opencv_features2d benchmark::benchmark)

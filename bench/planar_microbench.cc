@@ -1,0 +1,176 @@
+// recog-microbench: per-stage timings of our planar recogniser against SIFT on one 640x480 scene
+// (opencv-doc's box_in_scene.png upscaled 1.25x), one thread. Counters named x_sift_* are our time
+// divided by the matching SIFT time measured in the same process.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "bench/planar_dataset.h"
+#include "bench/sift_pipeline.h"
+#include "vision/planar_recognizer.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Fixture {
+  cv::Mat model;  // box.png
+  cv::Mat scene;  // box_in_scene.png at 640x480
+};
+
+const Fixture& Data() {
+  static const Fixture fixture = [] {
+    const std::string dir = RECOG_OPENCV_DOC_DATA_DIR;
+    Fixture f;
+    f.model = cv::imread(dir + "/box.png", cv::IMREAD_GRAYSCALE);
+    const cv::Mat scene = cv::imread(dir + "/box_in_scene.png", cv::IMREAD_GRAYSCALE);
+    if (f.model.empty() || scene.empty()) {
+      std::cerr << "recog-microbench: box.png / box_in_scene.png missing under " << dir
+                << " (apt-get install opencv-doc)\n";
+      std::exit(1);
+    }
+    cv::resize(scene, f.scene, cv::Size(640, 480), 0, 0, cv::INTER_CUBIC);
+    return f;
+  }();
+  return fixture;
+}
+
+std::shared_ptr<const vision::PlanarCatalogue> Catalogue(const vision::PlanarOptions& options) {
+  absl::StatusOr<vision::PlanarModel> model = vision::LearnPlanarModel(Data().model, 0.2, options);
+  if (!model.ok()) {
+    std::cerr << "recog-microbench: cannot learn box.png: " << model.status() << "\n";
+    std::exit(1);
+  }
+  return vision::PlanarCatalogue::Build(
+      {{"box", std::make_shared<const vision::PlanarModel>(*std::move(model))}}, options.descriptor);
+}
+
+// Median of a few runs: a reference for the ratio counters that one slow run cannot skew.
+template <typename F>
+double MedianMs(F&& f) {
+  std::vector<double> ms;
+  for (int i = 0; i < 7; ++i) {
+    const auto start = Clock::now();
+    f();
+    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+  }
+  std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
+  return ms[ms.size() / 2];
+}
+
+double SiftDetectComputeMs() {
+  static const double ms = [] {
+    cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
+    return MedianMs([&] {
+      std::vector<cv::KeyPoint> k;
+      cv::Mat d;
+      sift->detectAndCompute(Data().scene, cv::noArray(), k, d);
+    });
+  }();
+  return ms;
+}
+
+std::unique_ptr<bench::PlanarPipeline> SiftPeer() {
+  std::unique_ptr<bench::PlanarPipeline> peer = bench::MakeSiftPipeline();
+  peer->Learn({{"box", Data().model}});
+  return peer;
+}
+
+double SiftRecognizeMs() {
+  static const double ms = [] {
+    std::unique_ptr<bench::PlanarPipeline> peer = SiftPeer();
+    return MedianMs([&] { benchmark::DoNotOptimize(peer->Recognize(Data().scene)); });
+  }();
+  return ms;
+}
+
+void BM_SiftDetectCompute(benchmark::State& state) {
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
+  size_t features = 0;
+  for (auto _ : state) {
+    std::vector<cv::KeyPoint> keypoints;
+    cv::Mat descriptors;
+    sift->detectAndCompute(Data().scene, cv::noArray(), keypoints, descriptors);
+    features = keypoints.size();
+  }
+  state.counters["features"] = static_cast<double>(features);
+}
+
+void BM_SiftRecognize(benchmark::State& state) {
+  std::unique_ptr<bench::PlanarPipeline> peer = SiftPeer();
+  for (auto _ : state) benchmark::DoNotOptimize(peer->Recognize(Data().scene));
+}
+
+// Our feature stage alone, as RecognizePlanar times it: the API has no scene-feature entry point, so
+// the whole call runs and the iteration is charged only timings.features_ms.
+void OursFeatures(benchmark::State& state, const vision::PlanarOptions& options) {
+  const auto catalogue = Catalogue(options);
+  double total_ms = 0;
+  int features = 0;
+  for (auto _ : state) {
+    absl::StatusOr<vision::PlanarRecognition> r = vision::RecognizePlanar(*catalogue, Data().scene, options);
+    if (!r.ok()) {
+      state.SkipWithError(r.status().ToString().c_str());
+      return;
+    }
+    state.SetIterationTime(r->timings.features_ms / 1000);
+    total_ms += r->timings.features_ms;
+    features = r->scene_features;
+  }
+  state.counters["features"] = features;
+  state.counters["x_sift_detect_compute"] =
+      total_ms / static_cast<double>(state.iterations()) / SiftDetectComputeMs();
+}
+
+void OursRecognize(benchmark::State& state, const vision::PlanarOptions& options) {
+  const auto catalogue = Catalogue(options);
+  double total_ms = 0;
+  bool found = false;
+  for (auto _ : state) {
+    const auto start = Clock::now();
+    absl::StatusOr<vision::PlanarRecognition> r = vision::RecognizePlanar(*catalogue, Data().scene, options);
+    total_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    if (!r.ok()) {
+      state.SkipWithError(r.status().ToString().c_str());
+      return;
+    }
+    found = std::any_of(r->detections.begin(), r->detections.end(),
+                        [](const vision::PlanarDetection& d) { return d.present; });
+  }
+  state.counters["found"] = found;
+  state.counters["x_sift_recognize"] =
+      total_ms / static_cast<double>(state.iterations()) / SiftRecognizeMs();
+}
+
+void BM_OursFeatures(benchmark::State& state) { OursFeatures(state, vision::PlanarOptions{}); }
+void BM_OursRecognize(benchmark::State& state) { OursRecognize(state, vision::PlanarOptions{}); }
+void BM_PaperFeatures(benchmark::State& state) { OursFeatures(state, vision::PaperOptions()); }
+void BM_PaperRecognize(benchmark::State& state) { OursRecognize(state, vision::PaperOptions()); }
+
+BENCHMARK(BM_SiftDetectCompute)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SiftRecognize)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
+BENCHMARK(BM_OursRecognize)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PaperFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
+BENCHMARK(BM_PaperRecognize)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // one thread, as recog-bench
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

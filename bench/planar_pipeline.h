@@ -1,0 +1,49 @@
+// What the bench needs from a planar recogniser: learn a catalogue once, then say which catalogue
+// objects a scene shows and where.
+#ifndef RECOGNITION_BENCH_PLANAR_PIPELINE_H_
+#define RECOGNITION_BENCH_PLANAR_PIPELINE_H_
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+#include <opencv2/core/matx.hpp>
+
+#include "absl/status/statusor.h"
+#include "bench/planar_dataset.h"
+
+namespace bench {
+
+// One object the pipeline decided is present.
+struct Detection {
+  int model = -1;          // index into the learned models
+  cv::Matx33d homography;  // model pixels -> scene pixels
+  int inliers = 0;
+};
+
+// Stage times as the pipeline reports them, milliseconds; the bench times the whole call itself.
+struct StageTimes {
+  double features_ms = 0;
+  double match_ms = 0;
+  double verify_ms = 0;
+};
+
+struct Recognition {
+  std::vector<Detection> present;
+  StageTimes stages;
+};
+
+class PlanarPipeline {
+ public:
+  virtual ~PlanarPipeline() = default;
+  virtual std::string_view name() const = 0;
+  // Learns the catalogue (not timed). Returns one message per model it could not learn; such a model
+  // can never be found, so its scenes count as misses.
+  virtual std::vector<std::string> Learn(const std::vector<ModelImage>& models) = 0;
+  virtual absl::StatusOr<Recognition> Recognize(const cv::Mat& gray) = 0;
+};
+
+}  // namespace bench
+
+#endif  // RECOGNITION_BENCH_PLANAR_PIPELINE_H_

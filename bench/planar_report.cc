@@ -1,0 +1,159 @@
+#include "bench/planar_report.h"
+
+#include <cmath>
+
+#include "absl/strings/str_format.h"
+#include "bench/json_writer.h"
+#include "bench/sift_pipeline.h"
+#include "bench/synthetic_scenes.h"
+
+namespace bench {
+namespace {
+
+constexpr const char* kPeer = "sift";
+
+std::string Percent(double v) { return std::isfinite(v) ? absl::StrFormat("%5.1f%%", 100 * v) : "    -"; }
+std::string Fixed(double v, int width, int decimals) {
+  return std::isfinite(v) ? absl::StrFormat("%*.*f", width, decimals, v)
+                          : absl::StrFormat("%*s", width, "-");
+}
+
+double Quotient(double a, double b) { return b > 0 ? a / b : NAN; }
+
+void WriteTally(JsonWriter& json, const Tally& t) {
+  json.BeginObject()
+      .Key("recognition_rate").Number(t.recognition_rate())
+      .Key("false_positive_rate").Number(t.false_positive_rate())
+      .Key("mean_corner_error_px").Number(t.mean_corner_error_px())
+      .Key("ms_per_image").Number(t.ms_per_image())
+      .Key("scene_false_positive_rate").Number(t.scene_false_positive_rate())
+      .Key("scenes").Int(t.scenes)
+      .Key("objects").Int(t.objects)
+      .Key("recognised").Int(t.recognised)
+      .Key("wrong_pose").Int(t.wrong_pose)
+      .Key("false_positives").Int(t.false_positives)
+      .Key("absent_decisions").Int(t.absent_decisions)
+      .Key("extra_instances").Int(t.extra_instances)
+      .Key("stage_ms_per_image").BeginObject()
+      .Key("features").Number(Quotient(t.stage_sum.features_ms, t.scenes))
+      .Key("match").Number(Quotient(t.stage_sum.match_ms, t.scenes))
+      .Key("verify").Number(Quotient(t.stage_sum.verify_ms, t.scenes))
+      .EndObject()
+      .EndObject();
+}
+
+}  // namespace
+
+void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
+  out << "Planar recognition: rate = recognised / shown objects, fp = false positives / absent-object "
+         "decisions,\nerr = mean corner error (px) over recognised objects, ms = wall clock per image, "
+         "one thread.\n\n";
+  std::string header = absl::StrFormat("%-20s %-13s %4s %4s", "condition", "suite", "imgs", "objs");
+  for (const std::string& p : r.pipelines) {
+    header += absl::StrFormat(" | %-6s %6s %7s %6s %7s", p, "rate", "fp", "err", "ms");
+  }
+  out << header << "\n" << std::string(header.size(), '-') << "\n";
+  for (const ConditionResult& c : r.conditions) {
+    const Tally& any = c.by_pipeline.begin()->second;
+    std::string line = absl::StrFormat("%-20s %-13s %4d %4d", c.name, c.suite, any.scenes, any.objects);
+    for (const std::string& p : r.pipelines) {
+      const Tally& t = c.by_pipeline.at(p);
+      line += absl::StrFormat(" | %-6s %6s %7s %6s %7s", "", Percent(t.recognition_rate()),
+                              absl::StrFormat("%d/%d", t.false_positives, t.absent_decisions),
+                              Fixed(t.mean_corner_error_px(), 6, 2), Fixed(t.ms_per_image(), 7, 1));
+    }
+    out << line << "\n";
+  }
+
+  out << "\nOverall (" << r.overall.begin()->second.scenes << " images)\n";
+  out << absl::StrFormat("%-28s", "");
+  for (const std::string& p : r.pipelines) out << absl::StrFormat("%12s", p);
+  out << "\n";
+  auto row = [&](const char* label, auto value) {
+    out << absl::StrFormat("%-28s", label);
+    for (const std::string& p : r.pipelines) out << absl::StrFormat("%12s", value(r.overall.at(p)));
+    out << "\n";
+  };
+  row("recognition rate", [](const Tally& t) { return Percent(t.recognition_rate()); });
+  row("false-positive rate", [](const Tally& t) {
+    return absl::StrFormat("%.2f%%", 100 * t.false_positive_rate());
+  });
+  row("scenes with a false positive", [](const Tally& t) { return Percent(t.scene_false_positive_rate()); });
+  row("wrong pose (present, > thr)", [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });
+  row("mean corner error px", [](const Tally& t) { return Fixed(t.mean_corner_error_px(), 1, 2); });
+  row("ms per image", [](const Tally& t) { return Fixed(t.ms_per_image(), 1, 1); });
+  row("  features ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.features_ms, t.scenes), 1, 1); });
+  row("  match ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.match_ms, t.scenes), 1, 1); });
+  row("  verify ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.verify_ms, t.scenes), 1, 1); });
+  const Tally& peer = r.overall.at(kPeer);
+  for (const std::string& p : r.pipelines) {
+    if (p == kPeer) continue;
+    const Tally& t = r.overall.at(p);
+    out << absl::StrFormat("%s / %s: recognition rate x%.2f, ms per image x%.2f\n", p, kPeer,
+                           Quotient(t.recognition_rate(), peer.recognition_rate()),
+                           Quotient(t.ms_per_image(), peer.ms_per_image()));
+  }
+  for (const std::string& note : r.notes) out << "note: " << note << "\n";
+}
+
+std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
+  JsonWriter json;
+  json.BeginObject().Key("suite").String("planar");
+
+  json.Key("pipelines").BeginObject();
+  for (const std::string& p : r.pipelines) WriteTally(json.Key(p), r.overall.at(p));
+  json.EndObject();
+
+  json.Key("conditions").BeginObject();
+  for (const ConditionResult& c : r.conditions) {
+    json.Key(c.name).BeginObject();
+    for (const std::string& p : r.pipelines) json.Key(p).Number(c.by_pipeline.at(p).recognition_rate());
+    json.EndObject();
+  }
+  json.EndObject();
+
+  const Tally& peer = r.overall.at(kPeer);
+  json.Key("ratios").BeginObject();
+  for (const std::string& p : r.pipelines) {
+    if (p == kPeer) continue;
+    const Tally& t = r.overall.at(p);
+    json.Key(p + "_vs_" + kPeer).BeginObject()
+        .Key("recognition_rate").Number(Quotient(t.recognition_rate(), peer.recognition_rate()))
+        .Key("ms_per_image").Number(Quotient(t.ms_per_image(), peer.ms_per_image()))
+        .EndObject();
+  }
+  json.EndObject();
+
+  json.Key("condition_details").BeginObject();
+  for (const ConditionResult& c : r.conditions) {
+    json.Key(c.name).BeginObject().Key("suite").String(c.suite).Key("threshold_px").Number(c.threshold_px);
+    for (const std::string& p : r.pipelines) WriteTally(json.Key(p), c.by_pipeline.at(p));
+    json.EndObject();
+  }
+  json.EndObject();
+
+  const SiftPeerOptions peer_options;
+  json.Key("run").BeginObject()
+      .Key("command").String(info.command)
+      .Key("quick").Bool(info.quick)
+      .Key("threads").Int(1)
+      .Key("synthetic_seed").Int(kSyntheticSeed)
+      .Key("suites").BeginArray();
+  for (const std::string& s : r.suites_run) json.String(s);
+  json.EndArray()
+      .Key("peer").BeginObject()
+      .Key("ratio").Number(peer_options.ratio)
+      .Key("ransac_threshold_px").Number(peer_options.ransac_threshold_px)
+      .Key("min_inliers").Int(peer_options.min_inliers)
+      .Key("kd_trees").Int(peer_options.kd_trees)
+      .Key("checks").Int(peer_options.checks)
+      .EndObject()
+      .Key("notes").BeginArray();
+  for (const std::string& n : r.notes) json.String(n);
+  json.EndArray().EndObject();
+
+  json.EndObject();
+  return json.str();
+}
+
+}  // namespace bench

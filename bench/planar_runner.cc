@@ -1,0 +1,149 @@
+#include "bench/planar_runner.h"
+
+#include <chrono>
+#include <functional>
+#include <memory>
+
+#include <opencv2/core/utility.hpp>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "bench/planar_dataset.h"
+#include "bench/sift_pipeline.h"
+#include "bench/synthetic_scenes.h"
+#include "bench/zernike_pipeline.h"
+#include "vision/planar_recognizer.h"
+
+namespace bench {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// "data/boat/" and "data/boat" are both "boat".
+std::string FolderName(const fs::path& dir) {
+  fs::path p = fs::absolute(dir).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();
+  return p.filename().string();
+}
+
+// Suites are loaded one at a time so only one suite's images are in memory.
+using SuiteLoader = std::function<absl::StatusOr<Suite>()>;
+
+std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchOptions& options) {
+  std::vector<std::pair<std::string, SuiteLoader>> loaders;
+  if (!options.datasets.empty()) {
+    for (const fs::path& dir : options.datasets) {
+      const std::string name = FolderName(dir);
+      loaders.emplace_back(name, [dir, name] { return LoadOxfordSuite(dir, name, kOxfordThresholdPx); });
+    }
+    return loaders;
+  }
+  const fs::path two_d = options.shared_data / "2d";
+  loaders.emplace_back("box", [two_d] { return LoadBoxSuite(two_d / "box", kBoxThresholdPx); });
+  if (!options.quick) {
+    loaders.emplace_back("oxford_boat", [two_d] {
+      return LoadOxfordSuite(two_d / "oxford_boat", "oxford_boat", kOxfordThresholdPx);
+    });
+    loaders.emplace_back("iguazu_noise", [two_d] {
+      return LoadOxfordSuite(two_d / "iguazu_noise", "iguazu_noise", kIguazuThresholdPx);
+    });
+  }
+  loaders.emplace_back("synthetic", [&options] {
+    return MakeSyntheticSuite({.opencv_data = options.opencv_data, .quick = options.quick});
+  });
+  return loaders;
+}
+
+std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines() {
+  std::vector<std::unique_ptr<PlanarPipeline>> pipelines;
+  pipelines.push_back(MakeZernikePipeline("ours", vision::PlanarOptions{}));
+  pipelines.push_back(MakeZernikePipeline("paper", vision::PaperOptions()));
+  pipelines.push_back(MakeSiftPipeline());
+  return pipelines;
+}
+
+std::string OneLine(const ConditionResult& c, const std::vector<std::string>& order) {
+  std::string line = absl::StrFormat("%-14s %-22s", c.suite, c.name);
+  for (const std::string& p : order) {
+    const Tally& t = c.by_pipeline.at(p);
+    line += absl::StrFormat("  %s %d/%d fp %d %.0f ms", p, t.recognised, t.objects,
+                            t.false_positives, t.ms_per_image());
+  }
+  return line;
+}
+
+}  // namespace
+
+absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& options,
+                                                 std::ostream& progress, bool progress_is_tty) {
+  // The comparison is per core: every pipeline runs on one thread.
+  cv::setNumThreads(1);
+
+  PlanarBenchResult result;
+  std::vector<std::unique_ptr<PlanarPipeline>> pipelines = MakePipelines();
+  for (const auto& p : pipelines) result.pipelines.emplace_back(p->name());
+
+  for (const auto& [suite_name, load] : SuiteLoaders(options)) {
+    absl::StatusOr<Suite> suite = load();
+    if (!suite.ok()) {
+      result.notes.push_back(absl::StrCat("skipped ", suite_name, ": ", suite.status().ToString()));
+      progress << "[planar] " << result.notes.back() << "\n";
+      continue;
+    }
+    result.suites_run.push_back(suite->name);
+    std::vector<cv::Size> catalogue;
+    for (const ModelImage& m : suite->models) catalogue.push_back(m.gray.size());
+    progress << absl::StrFormat("[planar] %s: learning %d models, %d scenes\n", suite->name,
+                                suite->models.size(), suite->scenes.size());
+    for (const auto& p : pipelines) {
+      for (const std::string& failure : p->Learn(suite->models)) {
+        result.notes.push_back(absl::StrCat(std::string(p->name()), " could not learn ", failure));
+        progress << "[planar] " << result.notes.back() << "\n";
+      }
+    }
+
+    ConditionResult* current = nullptr;
+    auto finish_condition = [&] {
+      if (current != nullptr) progress << "[planar] " << OneLine(*current, result.pipelines) << "\n";
+    };
+    for (size_t i = 0; i < suite->scenes.size(); ++i) {
+      const Scene& scene = suite->scenes[i];
+      if (current == nullptr || current->name != scene.condition) {
+        if (progress_is_tty) progress << "\r\033[K";
+        finish_condition();
+        result.conditions.push_back({scene.condition, suite->name, suite->threshold_px, {}});
+        current = &result.conditions.back();
+      }
+      std::string status = absl::StrFormat("[%d/%d] %s", i + 1, suite->scenes.size(), scene.name);
+      for (const auto& p : pipelines) {
+        const std::string pipeline(p->name());
+        const auto start = Clock::now();
+        absl::StatusOr<Recognition> recognition = p->Recognize(scene.gray);
+        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+        if (!recognition.ok()) {
+          result.notes.push_back(absl::StrCat(pipeline, " failed on ", scene.name, ": ",
+                                              recognition.status().ToString()));
+          progress << (progress_is_tty ? "\r\033[K" : "") << "[planar] " << result.notes.back()
+                   << "\n";
+          recognition = Recognition{};
+        }
+        const Tally t = ScoreScene(scene, *recognition, ms, catalogue, suite->threshold_px);
+        current->by_pipeline[pipeline].Add(t);
+        result.overall[pipeline].Add(t);
+        status += absl::StrFormat("  %s %d/%d%s", pipeline, t.recognised, t.objects,
+                                  t.false_positives > 0 ? absl::StrCat(" fp", t.false_positives) : "");
+      }
+      if (progress_is_tty) progress << "\r\033[K" << status << std::flush;
+    }
+    if (progress_is_tty) progress << "\r\033[K";
+    finish_condition();
+  }
+  if (result.suites_run.empty()) {
+    return absl::NotFoundError("no planar data could be loaded (see the skipped lines above)");
+  }
+  return result;
+}
+
+}  // namespace bench

@@ -1,0 +1,52 @@
+// Runs every planar pipeline on every suite, same images, one thread, and tallies the results per
+// condition and overall.
+#ifndef RECOGNITION_BENCH_PLANAR_RUNNER_H_
+#define RECOGNITION_BENCH_PLANAR_RUNNER_H_
+
+#include <filesystem>
+#include <map>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "bench/planar_eval.h"
+
+namespace bench {
+
+struct PlanarBenchOptions {
+  std::filesystem::path shared_data;  // holds 2d/box, 2d/oxford_boat, 2d/iguazu_noise
+  std::filesystem::path opencv_data;  // Debian's opencv-doc examples/data
+  // When non-empty, only these Oxford-layout folders run (10 px threshold), nothing else.
+  std::vector<std::filesystem::path> datasets;
+  bool quick = false;
+};
+
+// Thresholds, by data: synthetic truth is exact and the box reference agrees with other estimators
+// to about 2.5 px; Oxford pair 1-6 ground truth sits ~6 px from every detector's estimate.
+inline constexpr double kBoxThresholdPx = 5;
+inline constexpr double kIguazuThresholdPx = 5;
+inline constexpr double kOxfordThresholdPx = 10;
+
+struct ConditionResult {
+  std::string name;
+  std::string suite;
+  double threshold_px = 0;
+  std::map<std::string, Tally> by_pipeline;
+};
+
+struct PlanarBenchResult {
+  std::vector<std::string> pipelines;       // report order: ours, paper, sift
+  std::vector<ConditionResult> conditions;  // in the order they ran
+  std::map<std::string, Tally> overall;     // every scene of every suite
+  std::vector<std::string> suites_run;
+  std::vector<std::string> notes;           // skipped data, models a pipeline could not learn
+};
+
+// Progress lines go to `progress` as scenes finish. Fails only if no suite could be loaded.
+absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& options,
+                                                 std::ostream& progress, bool progress_is_tty);
+
+}  // namespace bench
+
+#endif  // RECOGNITION_BENCH_PLANAR_RUNNER_H_

@@ -1,0 +1,103 @@
+// recog-bench: evaluation suites of the recognition service. `recog-bench planar --help` for usage.
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "bench/planar_report.h"
+#include "bench/planar_runner.h"
+
+namespace {
+
+constexpr std::string_view kUsage =
+    "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--shared-data DIR]\n"
+    "                          [--opencv-data DIR] [--quick]\n"
+    "\n"
+    "Runs our planar recogniser (default options), the paper's pipeline (PaperOptions) and the SIFT\n"
+    "peer (SIFT + FLANN KD-tree + ratio 0.75 + RANSAC, present iff >= 10 inliers) on the same images,\n"
+    "one thread each, and prints recognition rate, false-positive rate, mean corner error and ms per\n"
+    "image per condition and overall.\n"
+    "\n"
+    "  --json FILE         also write the figures as JSON\n"
+    "  --dataset DIR       run only this Oxford-layout folder (img1.*..imgN.*, H1toNp; 10 px);\n"
+    "                      repeatable\n"
+    "  --shared-data DIR   holds 2d/box, 2d/oxford_boat, 2d/iguazu_noise\n"
+    "                      (default $RECOG_SHARED_DATA, else ../shared/data)\n"
+    "  --opencv-data DIR   opencv-doc sample pictures for the synthetic scenes\n"
+    "                      (default " RECOG_OPENCV_DOC_DATA_DIR ")\n"
+    "  --quick             a reduced set (box and a few synthetic scenes) for a smoke test\n";
+
+int Usage(std::string_view error) {
+  std::cerr << "recog-bench: " << error << "\n" << kUsage;
+  return 2;
+}
+
+std::filesystem::path DefaultSharedData() {
+  if (const char* env = std::getenv("RECOG_SHARED_DATA"); env != nullptr && *env != '\0') return env;
+  return "../shared/data";
+}
+
+int RunPlanar(const std::vector<std::string_view>& args, const std::string& command) {
+  bench::PlanarBenchOptions options;
+  options.shared_data = DefaultSharedData();
+  options.opencv_data = RECOG_OPENCV_DOC_DATA_DIR;
+  std::string json_path;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    auto value = [&]() -> const std::string_view* {
+      return i + 1 < args.size() ? &args[++i] : nullptr;
+    };
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--quick") {
+      options.quick = true;
+    } else if (a == "--json" || a == "--dataset" || a == "--shared-data" || a == "--opencv-data") {
+      const std::string_view* v = value();
+      if (v == nullptr) return Usage(std::string(a) + " needs a value");
+      if (a == "--json") json_path = *v;
+      if (a == "--dataset") options.datasets.emplace_back(*v);
+      if (a == "--shared-data") options.shared_data = *v;
+      if (a == "--opencv-data") options.opencv_data = *v;
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+
+  absl::StatusOr<bench::PlanarBenchResult> result =
+      bench::RunPlanarBench(options, std::cerr, isatty(STDERR_FILENO) != 0);
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  bench::PrintPlanarTable(*result, std::cout);
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << bench::PlanarJson(*result, {command, options.quick});
+    if (!out) {
+      std::cerr << "recog-bench: cannot write " << json_path << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string_view> args(argv + 1, argv + argc);
+  std::string command = "recog-bench";
+  for (std::string_view a : args) command += " " + std::string(a);
+  if (args.empty()) return Usage("missing suite");
+  if (args[0] == "--help" || args[0] == "-h") {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
+  return Usage("unknown suite " + std::string(args[0]));
+}

@@ -1,0 +1,39 @@
+// Synthetic planar scenes with exact homographies: real textured pictures from Debian's opencv-doc
+// warped into cluttered backgrounds built from other real pictures, under one controlled change per
+// condition (scale, rotation, illumination, occlusion, clutter, several objects, no object).
+// Everything is drawn from std::mt19937 seeded from a constant, so every run sees the same pixels.
+#ifndef RECOGNITION_BENCH_SYNTHETIC_SCENES_H_
+#define RECOGNITION_BENCH_SYNTHETIC_SCENES_H_
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "bench/planar_dataset.h"
+
+namespace bench {
+
+inline constexpr uint32_t kSyntheticSeed = 20010521;  // ICRA 2001, the paper's conference
+
+struct SyntheticOptions {
+  std::filesystem::path opencv_data;  // Debian's opencv-doc examples/data
+  bool quick = false;                 // a few scenes per condition family, for a smoke test
+  uint32_t seed = kSyntheticSeed;
+};
+
+// The opencv-doc pictures used as catalogue objects, and those used only as clutter. They share no
+// content: near-duplicates of catalogue pictures (graf3, aero3, leuvenB, aloeR, rubberwhale2,
+// basketball2, box_in_scene) are in neither list, so a background never shows a catalogue object.
+const std::vector<std::string>& CatalogueImageNames();
+const std::vector<std::string>& ClutterImageNames();
+
+// The synthetic suite: models resized so their longer side is 400 px, scenes about 640x480 (larger
+// where an upscaled object would not fit), correctness threshold 5 px. NOT_FOUND if a picture is
+// missing.
+absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options);
+
+}  // namespace bench
+
+#endif  // RECOGNITION_BENCH_SYNTHETIC_SCENES_H_
