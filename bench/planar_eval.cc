@@ -31,6 +31,7 @@ void Tally::Add(const Tally& o) {
   scenes_with_false_positive += o.scenes_with_false_positive;
   extra_instances += o.extra_instances;
   ms_sum += o.ms_sum;
+  cpu_ms_sum += o.cpu_ms_sum;
   stage_sum.features_ms += o.stage_sum.features_ms;
   stage_sum.match_ms += o.stage_sum.match_ms;
   stage_sum.verify_ms += o.stage_sum.verify_ms;
@@ -45,6 +46,7 @@ double Tally::scene_false_positive_rate() const {
 }
 double Tally::mean_corner_error_px() const { return Ratio(corner_error_sum, recognised); }
 double Tally::ms_per_image() const { return Ratio(ms_sum, scenes); }
+double Tally::cpu_ms_per_image() const { return Ratio(cpu_ms_sum, scenes); }
 
 double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv::Size model) {
   const double w = model.width - 1;
@@ -59,11 +61,12 @@ double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv
   return sum / 4;
 }
 
-Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms,
+Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms, double cpu_ms,
                  const std::vector<cv::Size>& catalogue, double threshold_px) {
   Tally t;
   t.scenes = 1;
   t.ms_sum = ms;
+  t.cpu_ms_sum = cpu_ms;
   t.stage_sum = recognition.stages;
   std::set<int> shown;
   for (const PlacedObject& object : scene.objects) {

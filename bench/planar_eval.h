@@ -11,6 +11,7 @@
 // - mean corner error: mean distance of the model image's 4 corners mapped by the estimate and by
 //   the truth, scene pixels, averaged over recognised objects only.
 // - ms per image: wall clock of the recognition call (features + match + verify; learning excluded).
+//   Its process CPU time is kept too.
 #ifndef RECOGNITION_BENCH_PLANAR_EVAL_H_
 #define RECOGNITION_BENCH_PLANAR_EVAL_H_
 
@@ -36,6 +37,7 @@ struct Tally {
   int scenes_with_false_positive = 0;
   int extra_instances = 0;      // present instances of a shown object beyond the best one
   double ms_sum = 0;
+  double cpu_ms_sum = 0;  // process CPU time: on a shared machine it moves less than wall clock
   StageTimes stage_sum;
 
   void Add(const Tally& other);
@@ -45,13 +47,14 @@ struct Tally {
   double scene_false_positive_rate() const;
   double mean_corner_error_px() const;  // NaN when nothing was recognised
   double ms_per_image() const;
+  double cpu_ms_per_image() const;
 };
 
 // Mean distance between the model's corners mapped by `estimate` and by `truth`.
 double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv::Size model);
 
 // Scores one pipeline's answer on one scene. `catalogue` gives every model's image size.
-Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms,
+Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms, double cpu_ms,
                  const std::vector<cv::Size>& catalogue, double threshold_px);
 
 }  // namespace bench

@@ -26,6 +26,7 @@ void WriteTally(JsonWriter& json, const Tally& t) {
       .Key("false_positive_rate").Number(t.false_positive_rate())
       .Key("mean_corner_error_px").Number(t.mean_corner_error_px())
       .Key("ms_per_image").Number(t.ms_per_image())
+      .Key("cpu_ms_per_image").Number(t.cpu_ms_per_image())
       .Key("scene_false_positive_rate").Number(t.scene_false_positive_rate())
       .Key("scenes").Int(t.scenes)
       .Key("objects").Int(t.objects)
@@ -82,6 +83,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   row("wrong pose (present, > thr)", [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });
   row("mean corner error px", [](const Tally& t) { return Fixed(t.mean_corner_error_px(), 1, 2); });
   row("ms per image", [](const Tally& t) { return Fixed(t.ms_per_image(), 1, 1); });
+  row("CPU ms per image", [](const Tally& t) { return Fixed(t.cpu_ms_per_image(), 1, 1); });
   row("  features ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.features_ms, t.scenes), 1, 1); });
   row("  match ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.match_ms, t.scenes), 1, 1); });
   row("  verify ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.verify_ms, t.scenes), 1, 1); });
@@ -89,9 +91,10 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   for (const std::string& p : r.pipelines) {
     if (p == kPeer) continue;
     const Tally& t = r.overall.at(p);
-    out << absl::StrFormat("%s / %s: recognition rate x%.2f, ms per image x%.2f\n", p, kPeer,
-                           Quotient(t.recognition_rate(), peer.recognition_rate()),
-                           Quotient(t.ms_per_image(), peer.ms_per_image()));
+    out << absl::StrFormat("%s / %s: recognition rate x%.2f, ms per image x%.2f (CPU x%.2f)\n", p,
+                           kPeer, Quotient(t.recognition_rate(), peer.recognition_rate()),
+                           Quotient(t.ms_per_image(), peer.ms_per_image()),
+                           Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()));
   }
   for (const std::string& note : r.notes) out << "note: " << note << "\n";
 }
@@ -120,6 +123,7 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
     json.Key(p + "_vs_" + kPeer).BeginObject()
         .Key("recognition_rate").Number(Quotient(t.recognition_rate(), peer.recognition_rate()))
         .Key("ms_per_image").Number(Quotient(t.ms_per_image(), peer.ms_per_image()))
+        .Key("cpu_ms_per_image").Number(Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()))
         .EndObject();
   }
   json.EndObject();

@@ -1,5 +1,7 @@
 #include "bench/planar_runner.h"
 
+#include <time.h>
+
 #include <chrono>
 #include <functional>
 #include <memory>
@@ -54,6 +56,12 @@ std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchO
     return MakeSyntheticSuite({.opencv_data = options.opencv_data, .quick = options.quick});
   });
   return loaders;
+}
+
+double ProcessCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines() {
@@ -119,9 +127,11 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
       std::string status = absl::StrFormat("[%d/%d] %s", i + 1, suite->scenes.size(), scene.name);
       for (const auto& p : pipelines) {
         const std::string pipeline(p->name());
+        const double cpu_start = ProcessCpuMs();
         const auto start = Clock::now();
         absl::StatusOr<Recognition> recognition = p->Recognize(scene.gray);
         const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+        const double cpu_ms = ProcessCpuMs() - cpu_start;
         if (!recognition.ok()) {
           result.notes.push_back(absl::StrCat(pipeline, " failed on ", scene.name, ": ",
                                               recognition.status().ToString()));
@@ -129,7 +139,7 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
                    << "\n";
           recognition = Recognition{};
         }
-        const Tally t = ScoreScene(scene, *recognition, ms, catalogue, suite->threshold_px);
+        const Tally t = ScoreScene(scene, *recognition, ms, cpu_ms, catalogue, suite->threshold_px);
         current->by_pipeline[pipeline].Add(t);
         result.overall[pipeline].Add(t);
         status += absl::StrFormat("  %s %d/%d%s", pipeline, t.recognised, t.objects,
