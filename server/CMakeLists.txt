@@ -1,1 +1,16 @@
-# Filled in by its owner.
+# The gRPC transport: recognition_service (hostable in-process) and the recognition-server executable.
+add_library(recognition_service STATIC
+  admission_gate.cc
+  grpc_status.cc
+  image_input.cc
+  model_cache.cc
+  recognition_service.cc
+  server.cc)
+target_include_directories(recognition_service PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(recognition_service
+  PUBLIC recognition_proto recognition_store gRPC::grpc++ absl::status absl::statusor
+  PRIVATE recognition_vision gRPC::grpc++_reflection absl::strings absl::str_format)
+
+add_executable(recognition-server main.cc)
+target_link_libraries(recognition-server PRIVATE recognition_service absl::flags absl::flags_parse
+  absl::flags_usage)

@@ -1,0 +1,300 @@
+// recog: the command-line client of the recognition service.
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/string_view.h"
+#include "absl/strings/strip.h"
+#include "absl/time/time.h"
+#include "client/annotate.h"
+#include "client/cli_args.h"
+#include "client/recognition_client.h"
+
+namespace {
+
+namespace rv1 = recognition::v1;
+
+constexpr char kUsage[] =
+    R"(usage: recog [--server HOST:PORT] [--json] [--deadline SECONDS] COMMAND ...
+
+commands:
+  learn --name NAME --width-m W [--object-id ID] IMAGE
+                            learn a planar object from a frontal, cropped image W metres wide
+                            (--object-id: add a new version to that object)
+  recognize [--annotate OUT.png] [--pipeline paper|default] [--object-id ID]... IMAGE
+                            find catalogue objects in IMAGE (--object-id: only those)
+  list                      every object in the catalogue
+  get ID | get --name NAME  one object and its versions
+  delete ID [--version N]   delete an object, or only its version N
+  help                      this text
+
+--server defaults to $RECOG_SERVER, else localhost:50051. --deadline defaults to 60 seconds.
+--json prints the response as protobuf JSON (proto field names, defaults included).
+exit status: 0 done, 1 the call or a file failed, 2 bad usage.
+)";
+
+constexpr int kExitFailed = 1;
+constexpr int kExitUsage = 2;
+
+int Usage(absl::string_view problem) {
+  std::fprintf(stderr, "recog: %.*s\n(recog help shows the usage)\n", static_cast<int>(problem.size()),
+               problem.data());
+  return kExitUsage;
+}
+
+int Failed(const absl::Status& status) {
+  std::fprintf(stderr, "recog: %s: %.*s\n", absl::StatusCodeToString(status.code()).c_str(),
+               static_cast<int>(status.message().size()), status.message().data());
+  return kExitFailed;
+}
+
+// What every command shares.
+struct Session {
+  const client::RecognitionClient& client;
+  bool json = false;
+};
+
+void PrintJson(const google::protobuf::Message& message) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  options.always_print_primitive_fields = true;
+  std::string out;
+  // Only fails for Any with an unknown type, which the API does not use.
+  (void)google::protobuf::util::MessageToJsonString(message, &out, options);
+  std::printf("%s\n", out.c_str());
+}
+
+// Progress for slow calls, only for a person watching.
+void Progress(const std::string& line) {
+  if (isatty(STDERR_FILENO)) std::fprintf(stderr, "recog: %s\n", line.c_str());
+}
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (in.bad()) return absl::DataLossError(absl::StrCat("cannot read ", path));
+  return std::move(bytes).str();
+}
+
+std::string KindName(rv1::ModelKind kind) {
+  return absl::AsciiStrToLower(absl::StripPrefix(rv1::ModelKind_Name(kind), "MODEL_KIND_"));
+}
+
+std::string TimeText(const google::protobuf::Timestamp& t) {
+  return absl::FormatTime("%Y-%m-%d %H:%M:%S", absl::FromUnixSeconds(t.seconds()),
+                          absl::LocalTimeZone());
+}
+
+int Learn(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id"}});
+  if (!args.ok()) return Usage(args.status().message());
+  if (args->operands.size() != 1) return Usage("learn needs exactly one IMAGE");
+  const std::optional<std::string> width = args->Last("width-m");
+  rv1::LearnObjectRequest request;
+  request.set_name(args->Last("name").value_or(""));
+  request.set_object_id(args->Last("object-id").value_or(""));
+  if (request.name().empty() && request.object_id().empty()) return Usage("learn needs --name");
+  double width_m = 0;
+  if (!width.has_value()) return Usage("learn needs --width-m");
+  if (!absl::SimpleAtod(*width, &width_m)) return Usage(absl::StrCat("--width-m: not a number: ", *width));
+  const std::string& path = args->operands[0];
+  absl::StatusOr<std::string> image = ReadFile(path);
+  if (!image.ok()) return Failed(image.status());
+  rv1::PlanarSource& planar = *request.mutable_planar();
+  planar.set_width_m(width_m);
+  *planar.mutable_image()->mutable_encoded()->mutable_data() = *std::move(image);
+
+  Progress(absl::StrCat("learning from ", path, "..."));
+  absl::StatusOr<rv1::LearnObjectResponse> response = session.client.LearnObject(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+  } else {
+    std::printf("learned object %s \"%s\" version %u: %s (%.0f ms)\n", response->object().id().c_str(),
+                response->object().name().c_str(), response->object().version(),
+                response->model().summary().c_str(), response->learn_ms());
+  }
+  return 0;
+}
+
+void PrintDetections(const rv1::RecognizeResponse& response) {
+  std::printf("%-8s %-24s %4s %-7s %6s %4s %7s %7s\n", "ID", "NAME", "VER", "PRESENT", "SCORE", "INST",
+              "INLIERS", "MATCHES");
+  for (const rv1::Detection& d : response.detections()) {
+    std::printf("%-8s %-24s %4u %-7s %6.3f %4u %7u %7u\n", d.object().id().c_str(),
+                d.object().name().c_str(), d.object().version(), d.present() ? "yes" : "no", d.score(),
+                d.instance(), d.inliers(), d.matches());
+  }
+  const rv1::Timings& t = response.timings();
+  std::printf("timings: decode %.1f ms, features %.1f ms, match %.1f ms, verify %.1f ms, total %.1f ms\n",
+              t.decode_ms(), t.features_ms(), t.match_ms(), t.verify_ms(), t.total_ms());
+}
+
+int Recognize(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args =
+      cli::ParseArgs(argv, {.with_value = {"annotate", "pipeline", "object-id"}});
+  if (!args.ok()) return Usage(args.status().message());
+  if (args->operands.size() != 1) return Usage("recognize needs exactly one IMAGE");
+  rv1::RecognizeRequest request;
+  const std::string pipeline = args->Last("pipeline").value_or("default");
+  if (pipeline == "paper") {
+    request.set_planar_pipeline(rv1::PLANAR_PIPELINE_PAPER);
+  } else if (pipeline != "default") {
+    return Usage(absl::StrCat("--pipeline: paper or default, not ", pipeline));
+  }
+  if (auto ids = args->values.find("object-id"); ids != args->values.end()) {
+    for (const std::string& id : ids->second) request.add_object_ids(id);
+  }
+  const std::string& path = args->operands[0];
+  absl::StatusOr<std::string> image = ReadFile(path);
+  if (!image.ok()) return Failed(image.status());
+  const std::optional<std::string> annotate = args->Last("annotate");
+  // The bytes go into the request; a copy stays behind only to be drawn on.
+  *request.mutable_image()->mutable_encoded()->mutable_data() =
+      annotate.has_value() ? *image : *std::move(image);
+
+  Progress(absl::StrCat("recognizing in ", path, "..."));
+  absl::StatusOr<rv1::RecognizeResponse> response = session.client.Recognize(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+  } else {
+    PrintDetections(*response);
+  }
+  if (annotate.has_value()) {
+    if (absl::Status s = cli::WriteAnnotated(*image, *response, *annotate); !s.ok()) return Failed(s);
+  }
+  return 0;
+}
+
+int List(const Session& session, const std::vector<std::string>& argv) {
+  if (!argv.empty()) return Usage("list takes no arguments");
+  // Every page, printed as one response.
+  rv1::ListObjectsResponse all;
+  rv1::ListObjectsRequest request;
+  request.set_page_size(1000);
+  do {
+    absl::StatusOr<rv1::ListObjectsResponse> page = session.client.ListObjects(request);
+    if (!page.ok()) return Failed(page.status());
+    for (rv1::ObjectInfo& o : *page->mutable_objects()) *all.add_objects() = std::move(o);
+    request.set_page_token(page->next_page_token());
+  } while (!request.page_token().empty());
+  if (session.json) {
+    PrintJson(all);
+    return 0;
+  }
+  std::printf("%-8s %-24s %-16s %7s  %s\n", "ID", "NAME", "KIND", "LATEST", "CREATED");
+  for (const rv1::ObjectInfo& o : all.objects()) {
+    std::printf("%-8s %-24s %-16s %7u  %s\n", o.id().c_str(), o.name().c_str(),
+                KindName(o.kind()).c_str(), o.latest_version(), TimeText(o.created()).c_str());
+  }
+  return 0;
+}
+
+int Get(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(argv, {.with_value = {"name"}});
+  if (!args.ok()) return Usage(args.status().message());
+  rv1::GetObjectRequest request;
+  const std::optional<std::string> name = args->Last("name");
+  if (name.has_value() == (args->operands.size() == 1) || args->operands.size() > 1) {
+    return Usage("get needs an ID or --name NAME");
+  }
+  if (name.has_value()) {
+    request.set_name(*name);
+  } else {
+    request.set_object_id(args->operands[0]);
+  }
+  absl::StatusOr<rv1::GetObjectResponse> response = session.client.GetObject(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+    return 0;
+  }
+  const rv1::ObjectInfo& o = response->object();
+  std::printf("object %s \"%s\", %s, created %s, latest version %u\n", o.id().c_str(), o.name().c_str(),
+              KindName(o.kind()).c_str(), TimeText(o.created()).c_str(), o.latest_version());
+  std::printf("%7s  %-19s %10s  %s\n", "VERSION", "CREATED", "BYTES", "SUMMARY");
+  for (const rv1::ModelVersion& v : o.versions()) {
+    std::printf("%7u  %-19s %10llu  %s\n", v.version(), TimeText(v.created()).c_str(),
+                static_cast<unsigned long long>(v.model_bytes()), v.summary().c_str());
+  }
+  return 0;
+}
+
+int Delete(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(argv, {.with_value = {"version"}});
+  if (!args.ok()) return Usage(args.status().message());
+  if (args->operands.size() != 1) return Usage("delete needs exactly one ID");
+  rv1::DeleteObjectRequest request;
+  request.set_object_id(args->operands[0]);
+  if (std::optional<std::string> version = args->Last("version")) {
+    uint32_t n = 0;
+    if (!absl::SimpleAtoi(*version, &n) || n == 0) {
+      return Usage(absl::StrCat("--version: a version number >= 1, not ", *version));
+    }
+    request.set_version(n);
+  }
+  absl::StatusOr<rv1::DeleteObjectResponse> response = session.client.DeleteObject(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+  } else {
+    std::printf("deleted %u version(s) of object %s\n", response->deleted_versions(),
+                request.object_id().c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> all(argv + 1, argv + argc);
+  absl::StatusOr<cli::Args> global = cli::ParseArgs(
+      all, {.with_value = {"server", "deadline"}, .switches = {"json", "help"}, .stop_at_operand = true});
+  if (!global.ok()) return Usage(global.status().message());
+  if (global->switches.contains("help")) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  if (global->operands.empty()) return Usage("no command given");
+  const std::string& command = global->operands[0];
+  const std::vector<std::string> rest(global->operands.begin() + 1, global->operands.end());
+  if (command == "help") {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+
+  client::ClientOptions options;
+  if (std::optional<std::string> deadline = global->Last("deadline")) {
+    double seconds = 0;
+    if (!absl::SimpleAtod(*deadline, &seconds) || !(seconds > 0)) {
+      return Usage(absl::StrCat("--deadline: seconds > 0, not ", *deadline));
+    }
+    options.deadline = absl::Seconds(seconds);
+  }
+  const char* env_server = std::getenv("RECOG_SERVER");
+  const std::string server = global->Last("server").value_or(
+      env_server != nullptr && *env_server != '\0' ? env_server : "localhost:50051");
+  const client::RecognitionClient client(server, options);
+  const Session session{client, global->switches.contains("json")};
+
+  if (command == "learn") return Learn(session, rest);
+  if (command == "recognize") return Recognize(session, rest);
+  if (command == "list") return List(session, rest);
+  if (command == "get") return Get(session, rest);
+  if (command == "delete") return Delete(session, rest);
+  return Usage(absl::StrCat("unknown command ", command));
+}

@@ -1,0 +1,56 @@
+// A C++ client of recognition.v1.Recognition: one method per unary RPC, errors as absl::Status with the
+// gRPC code and message unchanged.
+#ifndef RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_
+#define RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "recognition/v1/recognition.grpc.pb.h"
+
+namespace client {
+
+struct ClientOptions {
+  // Every call gives up after this long (DEADLINE_EXCEEDED).
+  absl::Duration deadline = absl::Seconds(60);
+  // Largest message sent or received; the server's default limit is 64 MiB too.
+  int max_message_bytes = 64 << 20;
+};
+
+class RecognitionClient {
+ public:
+  // Talks to `target` (host:port, or any gRPC target string) without TLS. Connects on the first call;
+  // a server that is not up makes calls fail at once with UNAVAILABLE.
+  explicit RecognitionClient(const std::string& target, ClientOptions options = {});
+
+  RecognitionClient(const RecognitionClient&) = delete;
+  RecognitionClient& operator=(const RecognitionClient&) = delete;
+
+  // Each call is thread-safe and carries its own deadline, options.deadline from now.
+  absl::StatusOr<recognition::v1::LearnObjectResponse> LearnObject(
+      const recognition::v1::LearnObjectRequest& request) const;
+  absl::StatusOr<recognition::v1::RecognizeResponse> Recognize(
+      const recognition::v1::RecognizeRequest& request) const;
+  absl::StatusOr<recognition::v1::EstimatePoseResponse> EstimatePose(
+      const recognition::v1::EstimatePoseRequest& request) const;
+  absl::StatusOr<recognition::v1::ListObjectsResponse> ListObjects(
+      const recognition::v1::ListObjectsRequest& request) const;
+  absl::StatusOr<recognition::v1::GetObjectResponse> GetObject(
+      const recognition::v1::GetObjectRequest& request) const;
+  absl::StatusOr<recognition::v1::DeleteObjectResponse> DeleteObject(
+      const recognition::v1::DeleteObjectRequest& request) const;
+
+ private:
+  // Runs one unary call of the stub.
+  template <typename Response, typename Request, typename Method>
+  absl::StatusOr<Response> Call(Method method, const Request& request) const;
+
+  const ClientOptions options_;
+  const std::unique_ptr<recognition::v1::Recognition::Stub> stub_;
+};
+
+}  // namespace client
+
+#endif  // RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_

@@ -1,0 +1,93 @@
+// recognition.v1.Recognition over the model store and vision: converts messages, checks input, calls
+// the core. No OpenCV in this header.
+#ifndef RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
+#define RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+
+#include "absl/status/statusor.h"
+#include "recognition/v1/recognition.grpc.pb.h"
+#include "server/admission_gate.h"
+#include "store/model_store.h"
+
+namespace server {
+
+class ModelCache;
+
+struct ServiceOptions {
+  // Decoded input images above this many pixels are INVALID_ARGUMENT.
+  int64_t max_image_pixels = 40'000'000;
+  // Decoded models and catalogue indexes kept in memory.
+  size_t cache_bytes = size_t{256} << 20;
+  // Heavy calls (LearnObject, Recognize) running at once (0: one per hardware thread) and waiting.
+  int max_concurrent = 0;
+  int max_queue = 16;
+  // If set, used instead of a gate built from the two limits above (tests hold its slots).
+  std::shared_ptr<AdmissionGate> gate;
+  // One line per call on stderr: method, status, milliseconds.
+  bool log_rpcs = true;
+};
+
+class RecognitionService final : public recognition::v1::Recognition::Service {
+ public:
+  explicit RecognitionService(ServiceOptions options);
+  ~RecognitionService() override;
+
+  RecognitionService(const RecognitionService&) = delete;
+  RecognitionService& operator=(const RecognitionService&) = delete;
+
+  // Gives the service its store. Until then every call that needs it answers UNAVAILABLE, so the server
+  // can listen (and report NOT_SERVING) while the store opens. Call once.
+  void AttachStore(std::shared_ptr<store::ModelStore> store);
+
+  const AdmissionGate& gate() const { return *gate_; }
+
+  grpc::Status LearnObject(grpc::ServerContext* context,
+                           const recognition::v1::LearnObjectRequest* request,
+                           recognition::v1::LearnObjectResponse* response) override;
+  grpc::Status Recognize(grpc::ServerContext* context, const recognition::v1::RecognizeRequest* request,
+                         recognition::v1::RecognizeResponse* response) override;
+  grpc::Status EstimatePose(grpc::ServerContext* context,
+                            const recognition::v1::EstimatePoseRequest* request,
+                            recognition::v1::EstimatePoseResponse* response) override;
+  grpc::Status TrackStream(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<recognition::v1::TrackResponse, recognition::v1::TrackRequest>* stream)
+      override;
+  grpc::Status ListObjects(grpc::ServerContext* context,
+                           const recognition::v1::ListObjectsRequest* request,
+                           recognition::v1::ListObjectsResponse* response) override;
+  grpc::Status GetObject(grpc::ServerContext* context, const recognition::v1::GetObjectRequest* request,
+                         recognition::v1::GetObjectResponse* response) override;
+  grpc::Status DeleteObject(grpc::ServerContext* context,
+                            const recognition::v1::DeleteObjectRequest* request,
+                            recognition::v1::DeleteObjectResponse* response) override;
+
+ private:
+  absl::StatusOr<std::shared_ptr<store::ModelStore>> Store() const;
+
+  absl::Status Learn(grpc::ServerContext* context, const recognition::v1::LearnObjectRequest& request,
+                     recognition::v1::LearnObjectResponse& response);
+  absl::Status RecognizeImage(grpc::ServerContext* context,
+                              const recognition::v1::RecognizeRequest& request,
+                              recognition::v1::RecognizeResponse& response);
+  absl::Status List(const recognition::v1::ListObjectsRequest& request,
+                    recognition::v1::ListObjectsResponse& response);
+  absl::Status Get(const recognition::v1::GetObjectRequest& request,
+                   recognition::v1::GetObjectResponse& response);
+  absl::Status Delete(const recognition::v1::DeleteObjectRequest& request,
+                      recognition::v1::DeleteObjectResponse& response);
+
+  const ServiceOptions options_;
+  const std::shared_ptr<AdmissionGate> gate_;
+  const std::unique_ptr<ModelCache> cache_;
+  mutable std::mutex store_mu_;
+  std::shared_ptr<store::ModelStore> store_;  // guarded by store_mu_
+};
+
+}  // namespace server
+
+#endif  // RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
