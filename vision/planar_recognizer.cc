@@ -69,34 +69,6 @@ void DiskMoments(const ScaleSpace& space, const ScaleKeypoint& k, double dx, dou
   Basis().Compute(patch, out);
 }
 
-// The paper's descriptor: |Z_nm| / Z00 for n >= 1. Dividing by Z00 (the mean intensity) cancels a
-// gain; magnitudes cancel rotation.
-void MagnitudeDescriptor(std::span<const std::complex<float>> z, std::vector<float>* out) {
-  const float z00 = std::max(std::abs(z[0]), 1e-3f);
-  out->clear();
-  for (size_t k = 1; k < z.size(); ++k) out->push_back(std::abs(z[k]) / z00);
-}
-
-// Ours: Z_nm exp(-i m phi11) for n >= 1, with phi11 the phase of Z_11, scaled to unit length.
-// Rotating the pattern by a multiplies Z_nm by exp(-i m a) and turns phi11 by -a, so the product is
-// rotation invariant while keeping the phases that magnitudes throw away. Dropping Z00 removes an
-// intensity offset (every other basis function integrates to zero), the unit length a gain.
-void PhaseDescriptor(std::span<const std::complex<float>> z, std::vector<float>* out) {
-  const std::vector<ZernikeIndex>& index = Basis().index();
-  const float phi = std::arg(z[1]);  // index 1 is (n, m) = (1, 1)
-  out->clear();
-  for (size_t k = 1; k < z.size(); ++k) {
-    const std::complex<float> c = z[k] * std::polar(1.0f, -index[k].m * phi);
-    out->push_back(c.real());
-    if (index[k].m != 0 && k != 1) out->push_back(c.imag());
-  }
-  float norm = 0;
-  for (float v : *out) norm += v * v;
-  norm = std::sqrt(norm);
-  if (norm > 1e-12f)
-    for (float& v : *out) v /= norm;
-}
-
 float Distance(const std::vector<float>& a, const std::vector<float>& b) {
   float d = 0;
   for (size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
@@ -196,8 +168,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     std::array<std::vector<float>, 5> mags, phases;
     for (int p = 0; p < 5; ++p) {
       DiskMoments(space, k, offsets[p][0], offsets[p][1], z);
-      MagnitudeDescriptor(z, &mags[p]);
-      PhaseDescriptor(z, &phases[p]);
+      MagnitudeDescriptor(z, Basis(), &mags[p]);
+      PhaseDescriptor(z, Basis(), &phases[p]);
     }
     // Sensitivity: the spread of the descriptor over the 5 positions (Kim and Kweon eq. 13).
     auto spread = [](const std::array<std::vector<float>, 5>& d) {
@@ -288,9 +260,9 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
     for (size_t i = 0; i < corners.size(); ++i) {
       DiskMoments(space, corners[i], 0, 0, z);
       if (options.descriptor == DescriptorKind::kPhase) {
-        PhaseDescriptor(z, &d);
+        PhaseDescriptor(z, Basis(), &d);
       } else {
-        MagnitudeDescriptor(z, &d);
+        MagnitudeDescriptor(z, Basis(), &d);
       }
       if (static_cast<int>(d.size()) == dims) std::copy(d.begin(), d.end(), queries.ptr<float>(i));
       if (i % 256 == 255 && stopped()) return cancelled();
@@ -373,9 +345,11 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           EstimateHomography(model_points, scene_points, fit_options);
       if (!fit.ok()) break;
       const int n = static_cast<int>(remaining.size());
-      // Number of false alarms: how many hypotheses this good would arise by chance if the matches
-      // were random (Moisan and Stival 2004). Score 1 / (1 + NFA) is 0.5 at one expected false alarm.
-      const double log10_nfa = log10_models + Log10Choose(n, 4) +
+      // Number of false alarms (a-contrario RANSAC, Moisan, Moulon and Monasse 2012): how many
+      // hypotheses this good chance alone would give if the matches were random, over the models
+      // tried, the choices of inlier count (n - 4) and of sample and inlier set. Score 1 / (1 + NFA)
+      // is 0.5 at one expected false alarm.
+      const double log10_nfa = log10_models + std::log10(std::max(1.0, n - 4.0)) + Log10Choose(n, 4) +
                                Log10BinomialTail(n - 4, fit->inliers - 4, inlier_probability);
       PlanarDetection d;
       d.entry = e;
@@ -392,6 +366,9 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       for (int c = 0; c < 4; ++c) mapped = mapped && Apply(fit->h, corners_model[c], &d.outline[c]);
       const bool plausible = mapped && PlausibleOutline(fit->h, model.image_width,
                                                         model.image_height, 8.0, 8.0);
+      // No real view of the plane gives an implausible outline: such a fit is chance, whatever its
+      // inlier count.
+      if (!plausible) d.score = 0;
       d.present = plausible && d.inliers >= options.min_inliers &&
                   d.score >= options.decision_threshold;
       if (!d.present) {

@@ -1,5 +1,6 @@
 #include "vision/zernike.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <numbers>
@@ -50,11 +51,20 @@ ZernikeBasis::ZernikeBasis(int max_order, int diameter) : max_order_(max_order),
   conj_basis_.reserve(index_.size() * polar.size());
   for (const ZernikeIndex& nm : index_) {
     const double norm = (nm.n + 1) / std::numbers::pi * area;
-    for (const Polar& p : polar) {
-      const double radial = Radial(nm.n, nm.m, p.rho) * norm;
-      conj_basis_.emplace_back(static_cast<float>(radial * std::cos(nm.m * p.theta)),
-                               static_cast<float>(-radial * std::sin(nm.m * p.theta)));
+    std::vector<std::complex<double>> v;
+    v.reserve(polar.size());
+    for (const Polar& p : polar) v.push_back(std::polar(Radial(nm.n, nm.m, p.rho), nm.m * p.theta));
+    // On a pixel grid the basis functions (n > 0) no longer sum to zero over the disk: the pixelised
+    // disk is not round and has the grid's 4-fold symmetry, so a constant leaks into R_n0 and into
+    // m = 4, 8 (up to 3 % of Z00 at order 8). Removing the sampled mean restores exact orthogonality
+    // to a constant: an intensity offset then changes Z00 alone, as in the continuous case.
+    if (nm.n > 0) {
+      std::complex<double> mean = 0;
+      for (const auto& x : v) mean += x;
+      mean /= static_cast<double>(v.size());
+      for (auto& x : v) x -= mean;
     }
+    for (const auto& x : v) conj_basis_.emplace_back(std::conj(x * norm));
   }
 }
 
@@ -73,6 +83,31 @@ void ZernikeBasis::Compute(std::span<const float> patch, std::span<std::complex<
     }
     out[k] = {re, im};
   }
+}
+
+void MagnitudeDescriptor(std::span<const std::complex<float>> z, const ZernikeBasis& basis,
+                         std::vector<float>* out) {
+  const float z00 = std::max(std::abs(z[0]), 1e-3f);  // a black disk has no usable gain
+  out->clear();
+  for (int k = 1; k < basis.size(); ++k) out->push_back(std::abs(z[k]) / z00);
+}
+
+void PhaseDescriptor(std::span<const std::complex<float>> z, const ZernikeBasis& basis,
+                     std::vector<float>* out) {
+  const std::vector<ZernikeIndex>& index = basis.index();
+  const float phi = std::arg(z[1]);  // index 1 is (n, m) = (1, 1)
+  out->clear();
+  for (int k = 1; k < basis.size(); ++k) {
+    const std::complex<float> c = z[k] * std::polar(1.0f, -index[k].m * phi);
+    out->push_back(c.real());
+    // m = 0 moments are real; Z_11 is real by construction after the rotation.
+    if (index[k].m != 0 && k != 1) out->push_back(c.imag());
+  }
+  float norm = 0;
+  for (float v : *out) norm += v * v;
+  norm = std::sqrt(norm);
+  if (norm > 1e-12f)
+    for (float& v : *out) v /= norm;
 }
 
 }  // namespace vision

@@ -42,6 +42,19 @@ class ZernikeBasis {
   std::vector<std::complex<float>> conj_basis_;  // size() x disk_pixels_.size(), scaled by (n+1)/pi dA
 };
 
+// The paper's descriptor: |Z_nm| / |Z_00| for n >= 1 (Kim and Kweon eq. 5). Magnitudes cancel a
+// rotation, dividing by Z_00 (the mean intensity) cancels a gain. `z` is in ZernikeBasis order.
+void MagnitudeDescriptor(std::span<const std::complex<float>> z, const ZernikeBasis& basis,
+                         std::vector<float>* out);
+
+// Ours: Z_nm exp(-i m phi11) for n >= 1, phi11 the phase of Z_11, scaled to unit length. Rotating the
+// pattern by a multiplies Z_nm by exp(-i m a) and turns phi11 by -a, so the product is rotation
+// invariant yet keeps the relative phases that magnitudes discard. Leaving out Z_00 cancels an
+// intensity offset (every other basis function integrates to zero over the disk); unit length cancels
+// a gain. Needs max_order >= 1.
+void PhaseDescriptor(std::span<const std::complex<float>> z, const ZernikeBasis& basis,
+                     std::vector<float>* out);
+
 }  // namespace vision
 
 #endif  // RECOGNITION_VISION_ZERNIKE_H_

@@ -1,1 +1,148 @@
+#include "vision/homography.h"
+
+#include <cmath>
+#include <random>
+#include <vector>
+
 #include <gtest/gtest.h>
+
+namespace vision {
+namespace {
+
+const Homography kTruth = {0.8, -0.25, 120, 0.2, 0.9, 60, 2e-4, -1e-4, 1};
+
+struct Correspondences {
+  std::vector<Point2d> model, scene;
+  std::vector<bool> inlier;
+};
+
+// `count` model points in a 400x300 image mapped by kTruth with 0.3 px noise; a fraction of them
+// replaced by random scene points.
+Correspondences Make(int count, double outlier_fraction, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(0, 400), uy(0, 300), sx(0, 640), sy(0, 480);
+  std::normal_distribution<double> noise(0, 0.3);
+  Correspondences c;
+  for (int i = 0; i < count; ++i) {
+    const Point2d m{ux(rng), uy(rng)};
+    Point2d s;
+    const bool inlier = i >= outlier_fraction * count;
+    if (inlier) {
+      Apply(kTruth, m, &s);
+      s.x += noise(rng);
+      s.y += noise(rng);
+    } else {
+      s = {sx(rng), sy(rng)};
+    }
+    c.model.push_back(m);
+    c.scene.push_back(s);
+    c.inlier.push_back(inlier);
+  }
+  return c;
+}
+
+double MaxCornerError(const Homography& h) {
+  double worst = 0;
+  for (const Point2d& p : {Point2d{0, 0}, Point2d{400, 0}, Point2d{400, 300}, Point2d{0, 300}}) {
+    Point2d a, b;
+    EXPECT_TRUE(Apply(h, p, &a));
+    Apply(kTruth, p, &b);
+    worst = std::max(worst, std::hypot(a.x - b.x, a.y - b.y));
+  }
+  return worst;
+}
+
+TEST(EstimateHomography, ExactFromFourPoints) {
+  const Correspondences c = Make(4, 0, 1);
+  Correspondences exact = c;
+  for (size_t i = 0; i < 4; ++i) Apply(kTruth, c.model[i], &exact.scene[i]);
+  HomographyOptions options;
+  options.method = HomographyMethod::kRansac;
+  const auto fit = EstimateHomography(exact.model, exact.scene, options);
+  ASSERT_TRUE(fit.ok()) << fit.status();
+  EXPECT_LT(MaxCornerError(fit->h), 1e-6);
+  EXPECT_EQ(fit->inliers, 4);
+}
+
+TEST(EstimateHomography, TooFewPointsIsNotFound) {
+  const Correspondences c = Make(3, 0, 2);
+  EXPECT_EQ(EstimateHomography(c.model, c.scene, {}).status().code(), absl::StatusCode::kNotFound);
+}
+
+class EveryMethod : public testing::TestWithParam<HomographyMethod> {};
+
+TEST_P(EveryMethod, RecoversFromThirtyPercentOutliers) {
+  const Correspondences c = Make(200, 0.3, 3);
+  HomographyOptions options;
+  options.method = GetParam();
+  const auto fit = EstimateHomography(c.model, c.scene, options);
+  ASSERT_TRUE(fit.ok()) << fit.status();
+  EXPECT_LT(MaxCornerError(fit->h), 1.5);
+  int agree = 0;
+  for (size_t i = 0; i < c.inlier.size(); ++i) agree += (fit->inlier_mask[i] != 0) == c.inlier[i];
+  EXPECT_GE(agree, 195);
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, EveryMethod,
+                         testing::Values(HomographyMethod::kLmeds, HomographyMethod::kRansac,
+                                         HomographyMethod::kMagsac));
+
+TEST(EstimateHomography, RansacFamilySurvivesSeventyPercentOutliersWhereLmedsCannot) {
+  const Correspondences c = Make(300, 0.7, 4);
+  HomographyOptions options;
+  for (HomographyMethod m : {HomographyMethod::kRansac, HomographyMethod::kMagsac}) {
+    options.method = m;
+    const auto fit = EstimateHomography(c.model, c.scene, options);
+    ASSERT_TRUE(fit.ok()) << fit.status();
+    EXPECT_LT(MaxCornerError(fit->h), 2.0);
+  }
+  options.method = HomographyMethod::kLmeds;
+  const auto lmeds = EstimateHomography(c.model, c.scene, options);
+  // The median residual is an outlier's when most matches are outliers: LMedS cannot tell.
+  if (lmeds.ok()) EXPECT_GT(MaxCornerError(lmeds->h), 2.0);
+}
+
+TEST(AreaRatio, AffineMapsAreConsistent) {
+  const std::array<Point2d, 4> m{Point2d{0, 0}, Point2d{10, 0}, Point2d{3, 8}, Point2d{9, 9}};
+  std::array<Point2d, 4> s;
+  for (int i = 0; i < 4; ++i) s[i] = {2 * m[i].x - 0.5 * m[i].y + 7, 0.3 * m[i].x + 1.5 * m[i].y};
+  EXPECT_TRUE(AreaRatioConsistent(m, s, 1.1));
+}
+
+TEST(AreaRatio, ReflectionIsRejected) {
+  const std::array<Point2d, 4> m{Point2d{0, 0}, Point2d{10, 0}, Point2d{3, 8}, Point2d{9, 9}};
+  std::array<Point2d, 4> s;
+  for (int i = 0; i < 4; ++i) s[i] = {-m[i].x, m[i].y};
+  EXPECT_FALSE(AreaRatioConsistent(m, s, 10));
+}
+
+TEST(AreaRatio, ChangedRatioIsRejected) {
+  const std::array<Point2d, 4> m{Point2d{0, 0}, Point2d{10, 0}, Point2d{3, 8}, Point2d{9, 9}};
+  std::array<Point2d, 4> s = m;
+  s[3] = {12, 30};  // the fourth point moved: A(p1 p2 p4) / A(p1 p2 p3) grows 3.3x
+  EXPECT_FALSE(AreaRatioConsistent(m, s, 2.0));
+  EXPECT_TRUE(AreaRatioConsistent(m, s, 10.0));
+}
+
+TEST(AreaRatio, CollinearIsRejected) {
+  const std::array<Point2d, 4> m{Point2d{0, 0}, Point2d{1, 1}, Point2d{2, 2}, Point2d{9, 0}};
+  EXPECT_FALSE(AreaRatioConsistent(m, m, 10));
+}
+
+TEST(PlausibleOutline, AcceptsRealViewsAndRejectsImpossibleOnes) {
+  const Homography identity = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  EXPECT_TRUE(PlausibleOutline(identity, 400, 300, 8, 8));
+  EXPECT_TRUE(PlausibleOutline(kTruth, 400, 300, 8, 8));
+  const Homography mirrored = {-1, 0, 400, 0, 1, 0, 0, 0, 1};
+  EXPECT_FALSE(PlausibleOutline(mirrored, 400, 300, 8, 8));
+  const Homography tiny = {0.01, 0, 5, 0, 0.01, 5, 0, 0, 1};
+  EXPECT_FALSE(PlausibleOutline(tiny, 400, 300, 8, 8));
+  const Homography squashed = {1, 0, 0, 0, 0.05, 0, 0, 0, 1};
+  EXPECT_FALSE(PlausibleOutline(squashed, 400, 300, 2, 8));
+  // The horizon crosses the model: part of it would be behind the camera.
+  const Homography horizon = {1, 0, 0, 0, 1, 0, 0.01, 0, 1 - 2.0};
+  EXPECT_FALSE(PlausibleOutline(horizon, 400, 300, 8, 8));
+}
+
+}  // namespace
+}  // namespace vision

@@ -1,1 +1,83 @@
+#include "vision/planar_model.h"
+
+#include <cmath>
+#include <limits>
+
 #include <gtest/gtest.h>
+
+namespace vision {
+namespace {
+
+PlanarModel Sample() {
+  PlanarModel m;
+  m.image_width = 320;
+  m.image_height = 240;
+  m.width_m = 0.21;
+  for (int i = 0; i < 3; ++i) {
+    PlanarFeature f;
+    f.x = 10.5f * i;
+    f.y = 20.25f;
+    f.scale = 2.0f + i;
+    f.magnitude_descriptor = {0.1f * i, 0.2f, 0.3f};
+    f.magnitude_stability = 0.5f;
+    f.phase_descriptor = {1, 0, -1, 0.5f};
+    f.phase_stability = 0.75f;
+    m.features.push_back(f);
+  }
+  m.image_points = {{0, 0}, {320, 0}, {320, 240}, {0, 240}};
+  m.cad_points = {{0, 0, 0}, {0.21, 0, 0}, {0.21, 0.15, 0}, {0, 0.15, 0}};
+  m.cad_model = "CAD bytes";
+  return m;
+}
+
+TEST(PlanarModelCodec, RoundTripIsExact) {
+  const PlanarModel m = Sample();
+  const auto decoded = DecodePlanarModel(EncodePlanarModel(m));
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->image_width, 320);
+  EXPECT_EQ(decoded->image_height, 240);
+  EXPECT_EQ(decoded->width_m, 0.21);
+  ASSERT_EQ(decoded->features.size(), 3u);
+  EXPECT_EQ(decoded->features[2].x, 21.0f);
+  EXPECT_EQ(decoded->features[2].magnitude_descriptor, m.features[2].magnitude_descriptor);
+  EXPECT_EQ(decoded->features[1].phase_descriptor, m.features[1].phase_descriptor);
+  EXPECT_EQ(decoded->features[0].phase_stability, 0.75f);
+  EXPECT_EQ(decoded->image_points[2].x, 320);
+  EXPECT_EQ(decoded->cad_points[1].x, 0.21);
+  EXPECT_EQ(decoded->cad_model, "CAD bytes");
+}
+
+TEST(PlanarModelCodec, EveryTruncationIsAnErrorNotACrash) {
+  const std::string bytes = EncodePlanarModel(Sample());
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    const auto decoded = DecodePlanarModel(std::string_view(bytes).substr(0, n));
+    ASSERT_FALSE(decoded.ok()) << "prefix of " << n << " bytes decoded";
+    EXPECT_EQ(decoded.status().code(), absl::StatusCode::kInvalidArgument);
+  }
+}
+
+TEST(PlanarModelCodec, RejectsForeignAndFutureData) {
+  std::string bytes = EncodePlanarModel(Sample());
+  EXPECT_FALSE(DecodePlanarModel("PNG\x0d\x0a not a model").ok());
+  std::string future = bytes;
+  future[4] = 2;  // format version
+  const auto decoded = DecodePlanarModel(future);
+  EXPECT_FALSE(decoded.ok());
+  EXPECT_NE(decoded.status().message().find("version 2"), std::string::npos);
+  EXPECT_FALSE(DecodePlanarModel(bytes + "x").ok());
+}
+
+TEST(PlanarModelCodec, RejectsNonFiniteValuesAndAbsurdCounts) {
+  PlanarModel m = Sample();
+  m.features[1].magnitude_descriptor[0] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(DecodePlanarModel(EncodePlanarModel(m)).ok());
+  std::string bytes = EncodePlanarModel(Sample());
+  // Feature count lives after magic(4) version(4) width(4) height(4) width_m(8) dims(4+4).
+  bytes[32] = '\xff';
+  bytes[33] = '\xff';
+  bytes[34] = '\xff';
+  EXPECT_FALSE(DecodePlanarModel(bytes).ok());
+}
+
+}  // namespace
+}  // namespace vision

@@ -1,1 +1,214 @@
+#include "vision/planar_recognizer.h"
+
+#include <cmath>
+#include <fstream>
+#include <random>
+
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "tests/test_data.h"
+
+namespace vision {
+namespace {
+
+// A textured picture: random rectangles, ellipses and lines of random gray levels.
+cv::Mat Texture(int width, int height, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> gray(0, 255), x(0, width - 1), y(0, height - 1), size(4, 40);
+  cv::Mat img(height, width, CV_8UC1, cv::Scalar(gray(rng)));
+  for (int i = 0; i < 120; ++i) {
+    const cv::Point p(x(rng), y(rng));
+    switch (i % 3) {
+      case 0: cv::rectangle(img, cv::Rect(p, cv::Size(size(rng), size(rng))), gray(rng), -1); break;
+      case 1: cv::ellipse(img, p, cv::Size(size(rng), size(rng)), gray(rng) % 180, 0, 360, gray(rng), -1); break;
+      default: cv::line(img, p, cv::Point(x(rng), y(rng)), gray(rng), 1 + size(rng) / 10); break;
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(), 0.8);
+  return img;
+}
+
+// The model warped into a cluttered scene by `h` (model -> scene).
+cv::Mat Scene(const cv::Mat& model, const cv::Mat& h, uint32_t seed, double gain = 1.0) {
+  cv::Mat scene = Texture(640, 480, seed);
+  cv::Mat warped, mask;
+  cv::warpPerspective(model, warped, h, scene.size(), cv::INTER_LINEAR);
+  cv::warpPerspective(cv::Mat(model.size(), CV_8UC1, cv::Scalar(255)), mask, h, scene.size(),
+                      cv::INTER_NEAREST);
+  if (gain != 1.0) warped.convertTo(warped, CV_8U, gain);
+  warped.copyTo(scene, mask);
+  return scene;
+}
+
+cv::Mat Similarity(double scale, double angle_deg, double tx, double ty) {
+  const double a = angle_deg * CV_PI / 180;
+  return (cv::Mat_<double>(3, 3) << scale * std::cos(a), -scale * std::sin(a), tx,
+          scale * std::sin(a), scale * std::cos(a), ty, 0, 0, 1);
+}
+
+double MeanCornerError(const PlanarDetection& d, const cv::Mat& truth, int width, int height) {
+  const cv::Point2d corners[4] = {{0, 0}, {double(width), 0}, {double(width), double(height)},
+                                  {0, double(height)}};
+  double sum = 0;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Mat p = truth * (cv::Mat_<double>(3, 1) << corners[i].x, corners[i].y, 1);
+    const double u = p.at<double>(0) / p.at<double>(2), v = p.at<double>(1) / p.at<double>(2);
+    sum += std::hypot(u - d.outline[i].x, v - d.outline[i].y);
+  }
+  return sum / 4;
+}
+
+std::shared_ptr<const PlanarCatalogue> CatalogueOf(const std::vector<cv::Mat>& models,
+                                                   const PlanarOptions& options) {
+  std::vector<PlanarCatalogueEntry> entries;
+  for (size_t i = 0; i < models.size(); ++i) {
+    auto learned = LearnPlanarModel(models[i], 0.2, options);
+    EXPECT_TRUE(learned.ok()) << learned.status();
+    entries.push_back({"object" + std::to_string(i),
+                       std::make_shared<const PlanarModel>(std::move(learned).value())});
+  }
+  return PlanarCatalogue::Build(std::move(entries), options.descriptor);
+}
+
+int PresentCount(const PlanarRecognition& r, int entry) {
+  int n = 0;
+  for (const PlanarDetection& d : r.detections) n += d.present && d.entry == entry;
+  return n;
+}
+
+TEST(LearnPlanarModel, RejectsBadInput) {
+  EXPECT_EQ(LearnPlanarModel(cv::Mat(), 0.1).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(LearnPlanarModel(Texture(20, 20, 1), 0.1).ok());
+  EXPECT_FALSE(LearnPlanarModel(Texture(200, 200, 1), 0).ok());
+  EXPECT_FALSE(LearnPlanarModel(Texture(200, 200, 1), std::nan("")).ok());
+  const auto flat = LearnPlanarModel(cv::Mat(200, 200, CV_8UC1, cv::Scalar(128)), 0.1);
+  ASSERT_FALSE(flat.ok());
+  EXPECT_NE(flat.status().message().find("texture"), std::string::npos);
+}
+
+TEST(LearnPlanarModel, FeaturesHaveDescriptorsAndStability) {
+  const auto model = LearnPlanarModel(Texture(320, 240, 7), 0.2);
+  ASSERT_TRUE(model.ok()) << model.status();
+  EXPECT_GT(model->features.size(), 50u);
+  for (const PlanarFeature& f : model->features) {
+    EXPECT_FALSE(f.magnitude_descriptor.empty());
+    EXPECT_FALSE(f.phase_descriptor.empty());
+    EXPECT_GT(f.phase_stability, 0);
+    EXPECT_LE(f.phase_stability, 1);
+  }
+}
+
+class Pipelines : public testing::TestWithParam<bool> {
+ protected:
+  PlanarOptions Options() const { return GetParam() ? PaperOptions() : PlanarOptions{}; }
+};
+
+TEST_P(Pipelines, FindsAWarpedObjectPrecisely) {
+  const cv::Mat model = Texture(320, 240, 11);
+  const auto catalogue = CatalogueOf({model}, Options());
+  const cv::Mat h = Similarity(0.9, 25, 200, 60);
+  const auto result = RecognizePlanar(*catalogue, Scene(model, h, 12), Options());
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_FALSE(result->detections.empty());
+  const PlanarDetection& d = result->detections[0];
+  EXPECT_TRUE(d.present);
+  EXPECT_GT(d.score, 0.99);
+  EXPECT_LT(MeanCornerError(d, h, 320, 240), 3.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(OursAndPaper, Pipelines, testing::Bool());
+
+TEST(RecognizePlanar, InvariantToRotationScaleAndGain) {
+  const cv::Mat model = Texture(320, 240, 21);
+  const auto catalogue = CatalogueOf({model}, {});
+  struct Case {
+    double scale, angle, gain;
+  };
+  for (const Case c : {Case{1.0, 90, 1.0}, Case{0.6, 200, 1.0}, Case{1.4, -40, 1.0},
+                       Case{1.0, 10, 0.5}, Case{1.0, 10, 1.8}}) {
+    SCOPED_TRACE(testing::Message() << "scale " << c.scale << " angle " << c.angle << " gain " << c.gain);
+    // Rotate about the model centre, then put that centre in the middle of the scene.
+    const cv::Mat centre = (cv::Mat_<double>(3, 3) << 1, 0, -160, 0, 1, -120, 0, 0, 1);
+    const cv::Mat h = Similarity(c.scale, c.angle, 320, 240) * centre;
+    const auto result = RecognizePlanar(*catalogue, Scene(model, h, 22, c.gain), {});
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_EQ(PresentCount(*result, 0), 1);
+    EXPECT_LT(MeanCornerError(result->detections[0], h, 320, 240), 3.0);
+  }
+}
+
+TEST(RecognizePlanar, SaysNotPresentForSceneWithoutTheObject) {
+  const auto catalogue = CatalogueOf({Texture(320, 240, 31), Texture(320, 240, 32)}, {});
+  for (uint32_t seed : {33u, 34u, 35u}) {
+    const auto result = RecognizePlanar(*catalogue, Texture(640, 480, seed), {});
+    ASSERT_TRUE(result.ok());
+    ASSERT_EQ(result->detections.size(), 2u);  // one absent entry per object
+    for (const PlanarDetection& d : result->detections) {
+      EXPECT_FALSE(d.present);
+      EXPECT_LT(d.score, 0.5) << "inliers " << d.inliers << " of " << d.matches << " seed " << seed
+                              << " outline " << d.outline[0].x << "," << d.outline[0].y << " "
+                              << d.outline[1].x << "," << d.outline[1].y << " " << d.outline[2].x
+                              << "," << d.outline[2].y;
+    }
+  }
+}
+
+TEST(RecognizePlanar, CountsSeveralObjectsAndInstances) {
+  const cv::Mat a = Texture(200, 150, 41), b = Texture(200, 150, 42);
+  const auto catalogue = CatalogueOf({a, b}, {});
+  cv::Mat scene = Scene(a, Similarity(1.0, 0, 20, 20), 43);
+  cv::Mat h2 = Similarity(0.9, 30, 420, 40), hb = Similarity(1.0, -20, 150, 280);
+  cv::Mat warped, mask;
+  for (const auto& [img, h] : {std::pair{a, h2}, std::pair{b, hb}}) {
+    cv::warpPerspective(img, warped, h, scene.size());
+    cv::warpPerspective(cv::Mat(img.size(), CV_8UC1, cv::Scalar(255)), mask, h, scene.size(),
+                        cv::INTER_NEAREST);
+    warped.copyTo(scene, mask);
+  }
+  const auto result = RecognizePlanar(*catalogue, scene, {});
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(PresentCount(*result, 0), 2);
+  EXPECT_EQ(PresentCount(*result, 1), 1);
+}
+
+TEST(RecognizePlanar, StopsWhenAsked) {
+  const auto catalogue = CatalogueOf({Texture(320, 240, 51)}, {});
+  const auto result = RecognizePlanar(*catalogue, Texture(640, 480, 52), {}, [] { return true; });
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kCancelled);
+}
+
+TEST(RecognizePlanar, RejectsDescriptorMismatchAndEmptyScene) {
+  const auto catalogue = CatalogueOf({Texture(320, 240, 61)}, {});
+  EXPECT_EQ(RecognizePlanar(*catalogue, Texture(64, 64, 1), PaperOptions()).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(RecognizePlanar(*catalogue, cv::Mat(), {}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(RecognizePlanar, EmptyCatalogueFindsNothing) {
+  const auto catalogue = PlanarCatalogue::Build({}, DescriptorKind::kPhase);
+  const auto result = RecognizePlanar(*catalogue, Texture(640, 480, 71), {});
+  ASSERT_TRUE(result.ok());
+  EXPECT_TRUE(result->detections.empty());
+}
+
+TEST(RecognizePlanar, BoxInSceneMatchesReference) {
+  RECOG_REQUIRE_FILE(model_path, testdata::Shared("2d/box/box.png"));
+  RECOG_REQUIRE_FILE(scene_path, testdata::Shared("2d/box/box_in_scene.png"));
+  RECOG_REQUIRE_FILE(reference_path, testdata::Shared("2d/box/box_in_scene.H_ref.txt"));
+  const cv::Mat model = cv::imread(model_path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat scene = cv::imread(scene_path, cv::IMREAD_GRAYSCALE);
+  cv::Mat reference(3, 3, CV_64F);
+  std::ifstream in(reference_path);
+  for (int i = 0; i < 9; ++i) in >> reference.at<double>(i / 3, i % 3);
+  const auto catalogue = CatalogueOf({model}, {});
+  const auto result = RecognizePlanar(*catalogue, scene, {});
+  ASSERT_TRUE(result.ok());
+  ASSERT_EQ(PresentCount(*result, 0), 1);
+  EXPECT_LE(MeanCornerError(result->detections[0], reference, model.cols, model.rows), 5.0);
+}
+
+}  // namespace
+}  // namespace vision
