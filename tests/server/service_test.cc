@@ -1,0 +1,558 @@
+// recognition.v1.Recognition through a real server on a loopback port over a temp SQLite store.
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <grpcpp/client_context.h>
+#include <gtest/gtest.h>
+
+#include "health.grpc.pb.h"
+#include "server/admission_gate.h"
+#include "tests/server/test_server.h"
+
+namespace {
+
+namespace rv1 = recognition::v1;
+using testing_server::EncodePng;
+using testing_server::PlanarLearnRequest;
+using testing_server::TexturedImage;
+using testing_server::TestServer;
+
+constexpr int64_t kTestMaxPixels = 300'000;
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override { StartServer(Options()); }
+
+  static server::ServerOptions Options() {
+    server::ServerOptions options = testing_server::QuietOptions();
+    options.service.max_image_pixels = kTestMaxPixels;
+    return options;
+  }
+
+  void StartServer(server::ServerOptions options, bool attach_store = true) {
+    stub_.reset();
+    server_.reset();
+    absl::StatusOr<std::unique_ptr<TestServer>> server = TestServer::Start(options, attach_store);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    stub_ = server_->NewStub();
+  }
+
+  static void SetDeadline(grpc::ClientContext& context, std::chrono::milliseconds timeout) {
+    context.set_deadline(std::chrono::system_clock::now() + timeout);
+  }
+
+  grpc::Status Learn(const rv1::LearnObjectRequest& request, rv1::LearnObjectResponse* response) {
+    grpc::ClientContext context;
+    SetDeadline(context, std::chrono::seconds(60));
+    return stub_->LearnObject(&context, request, response);
+  }
+
+  grpc::StatusCode LearnCode(const rv1::LearnObjectRequest& request) {
+    rv1::LearnObjectResponse response;
+    return Learn(request, &response).error_code();
+  }
+
+  // Learns a textured picture as `name`; fails the test if it does not work.
+  rv1::ObjectRef LearnTextured(const std::string& name, uint64_t seed) {
+    rv1::LearnObjectResponse response;
+    grpc::Status status = Learn(PlanarLearnRequest(name, EncodePng(TexturedImage(256, 256, seed))),
+                                &response);
+    EXPECT_TRUE(status.ok()) << status.error_message();
+    return response.object();
+  }
+
+  grpc::Status Recognize(const rv1::RecognizeRequest& request, rv1::RecognizeResponse* response,
+                         std::chrono::milliseconds timeout = std::chrono::seconds(60)) {
+    grpc::ClientContext context;
+    SetDeadline(context, timeout);
+    return stub_->Recognize(&context, request, response);
+  }
+
+  static rv1::RecognizeRequest RecognizeRequestFor(const std::string& bytes) {
+    rv1::RecognizeRequest request;
+    request.mutable_image()->mutable_encoded()->set_data(bytes);
+    return request;
+  }
+
+  grpc::Status List(uint32_t page_size, const std::string& token, rv1::ListObjectsResponse* response) {
+    grpc::ClientContext context;
+    rv1::ListObjectsRequest request;
+    request.set_page_size(page_size);
+    request.set_page_token(token);
+    return stub_->ListObjects(&context, request, response);
+  }
+
+  grpc::Status Get(const std::string& id, const std::string& name, rv1::GetObjectResponse* response) {
+    grpc::ClientContext context;
+    rv1::GetObjectRequest request;
+    request.set_object_id(id);
+    request.set_name(name);
+    return stub_->GetObject(&context, request, response);
+  }
+
+  grpc::Status Delete(const std::string& id, uint32_t version, rv1::DeleteObjectResponse* response) {
+    grpc::ClientContext context;
+    rv1::DeleteObjectRequest request;
+    request.set_object_id(id);
+    request.set_version(version);
+    return stub_->DeleteObject(&context, request, response);
+  }
+
+  std::unique_ptr<TestServer> server_;
+  std::unique_ptr<rv1::Recognition::Stub> stub_;
+};
+
+// --- LearnObject -----------------------------------------------------------------------------------
+
+TEST_F(ServiceTest, LearnCreatesObjectVersionOne) {
+  rv1::LearnObjectResponse response;
+  grpc::Status status =
+      Learn(PlanarLearnRequest("poster", EncodePng(TexturedImage(320, 240, 1))), &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_FALSE(response.object().id().empty());
+  EXPECT_EQ(response.object().name(), "poster");
+  EXPECT_EQ(response.object().version(), 1u);
+  EXPECT_EQ(response.model().version(), 1u);
+  EXPECT_EQ(response.model().kind(), rv1::MODEL_KIND_PLANAR_ZERNIKE);
+  EXPECT_GT(response.model().model_bytes(), 0u);
+  EXPECT_GT(response.model().created().seconds(), 0);
+  EXPECT_TRUE(response.model().summary().starts_with("features=")) << response.model().summary();
+  EXPECT_NE(response.model().summary().find("image=320x240 width_m=0.2"), std::string::npos)
+      << response.model().summary();
+  EXPECT_GT(response.learn_ms(), 0);
+}
+
+TEST_F(ServiceTest, LearnWithObjectIdAddsVersions) {
+  const rv1::ObjectRef first = LearnTextured("mug", 2);
+  const std::string png = EncodePng(TexturedImage(256, 256, 3));
+
+  rv1::LearnObjectRequest request = PlanarLearnRequest("", png);
+  request.set_object_id(first.id());
+  rv1::LearnObjectResponse response;
+  ASSERT_TRUE(Learn(request, &response).ok());
+  EXPECT_EQ(response.object().id(), first.id());
+  EXPECT_EQ(response.object().name(), "mug");
+  EXPECT_EQ(response.object().version(), 2u);
+
+  request.set_name("mug");  // the same name is allowed
+  ASSERT_TRUE(Learn(request, &response).ok());
+  EXPECT_EQ(response.object().version(), 3u);
+
+  request.set_name("cup");
+  EXPECT_EQ(LearnCode(request), grpc::StatusCode::INVALID_ARGUMENT);
+
+  request.set_name("");
+  request.set_object_id("987654");
+  EXPECT_EQ(LearnCode(request), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(ServiceTest, LearnDuplicateNameIsAlreadyExists) {
+  LearnTextured("box", 4);
+  EXPECT_EQ(LearnCode(PlanarLearnRequest("box", EncodePng(TexturedImage(256, 256, 5)))),
+            grpc::StatusCode::ALREADY_EXISTS);
+}
+
+TEST_F(ServiceTest, LearnAcceptsNamesUpTo128Characters) {
+  std::string accented;
+  for (int i = 0; i < 128; ++i) accented += "\xc3\xa9";  // 128 characters, 256 bytes
+  EXPECT_EQ(LearnTextured(accented, 6).name(), accented);
+  EXPECT_EQ(LearnTextured(std::string(128, 'n'), 7).name(), std::string(128, 'n'));
+}
+
+struct BadLearn {
+  std::string label;
+  rv1::LearnObjectRequest request;
+};
+
+TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
+  const std::string png = EncodePng(TexturedImage(256, 256, 8));
+  std::vector<BadLearn> cases;
+  auto add = [&](std::string label, auto edit) {
+    rv1::LearnObjectRequest request = PlanarLearnRequest("thing", png);
+    edit(request);
+    cases.push_back({std::move(label), std::move(request)});
+  };
+  add("empty image bytes", [](auto& r) { r.mutable_planar()->mutable_image()->mutable_encoded()->clear_data(); });
+  add("corrupt image bytes", [](auto& r) {
+    r.mutable_planar()->mutable_image()->mutable_encoded()->set_data("\x89PNG\r\n\x1a\nnot really a png");
+  });
+  add("oversized image", [](auto& r) {
+    r.mutable_planar()->mutable_image()->mutable_encoded()->set_data(
+        EncodePng(TexturedImage(600, 600, 9)));  // 360000 pixels > kTestMaxPixels
+  });
+  add("no image", [](auto& r) { r.mutable_planar()->clear_image(); });
+  add("raw image without format", [](auto& r) {
+    rv1::RawImage& raw = *r.mutable_planar()->mutable_image()->mutable_raw();
+    raw.set_width(64);
+    raw.set_height(64);
+    raw.set_data(std::string(64 * 64, '\x7f'));
+  });
+  add("raw image too short", [](auto& r) {
+    rv1::RawImage& raw = *r.mutable_planar()->mutable_image()->mutable_raw();
+    raw.set_format(rv1::PIXEL_FORMAT_GRAY8);
+    raw.set_width(64);
+    raw.set_height(64);
+    raw.set_data(std::string(100, '\x7f'));
+  });
+  add("width_m 0", [](auto& r) { r.mutable_planar()->set_width_m(0); });
+  add("width_m NaN", [](auto& r) { r.mutable_planar()->set_width_m(std::nan("")); });
+  add("width_m negative", [](auto& r) { r.mutable_planar()->set_width_m(-0.1); });
+  add("width_m infinite", [](auto& r) {
+    r.mutable_planar()->set_width_m(std::numeric_limits<double>::infinity());
+  });
+  add("empty name", [](auto& r) { r.set_name(""); });
+  add("129-character name", [](auto& r) { r.set_name(std::string(129, 'n')); });
+  add("name with a newline", [](auto& r) { r.set_name("two\nlines"); });
+  add("name with DEL", [](auto& r) { r.set_name("del\x7f"); });
+  add("name with a C1 control", [](auto& r) { r.set_name("c1\xc2\x85"); });
+  add("3 image points", [](auto& r) {
+    for (int i = 0; i < 3; ++i) r.mutable_planar()->add_image_points();
+    for (int i = 0; i < 3; ++i) r.mutable_planar()->add_cad_points();
+  });
+  add("4 image points, no CAD points", [](auto& r) {
+    for (int i = 0; i < 4; ++i) r.mutable_planar()->add_image_points();
+  });
+  add("non-finite image point", [](auto& r) {
+    for (int i = 0; i < 4; ++i) r.mutable_planar()->add_image_points()->set_x(i == 2 ? NAN : i);
+    for (int i = 0; i < 4; ++i) r.mutable_planar()->add_cad_points();
+  });
+  add("no source", [](auto& r) { r.clear_planar(); });
+
+  for (const BadLearn& c : cases) {
+    rv1::LearnObjectResponse response;
+    grpc::Status status = Learn(c.request, &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << c.label << ": " << status.error_message();
+    EXPECT_FALSE(status.error_message().empty()) << c.label;
+  }
+  // None of them left an object behind.
+  rv1::ListObjectsResponse list;
+  ASSERT_TRUE(List(0, "", &list).ok());
+  EXPECT_EQ(list.objects_size(), 0);
+}
+
+TEST_F(ServiceTest, InvalidArgumentNamesTheField) {
+  rv1::LearnObjectRequest request = PlanarLearnRequest("thing", "");
+  rv1::LearnObjectResponse response;
+  EXPECT_NE(Learn(request, &response).error_message().find("planar.image"), std::string::npos);
+  request.mutable_planar()->set_width_m(0);
+  EXPECT_NE(Learn(request, &response).error_message().find("planar.width_m"), std::string::npos);
+}
+
+TEST_F(ServiceTest, LearnShapeAndViewsAreUnimplemented) {
+  rv1::LearnObjectRequest shape;
+  shape.set_name("bracket");
+  shape.mutable_shape()->mutable_mesh()->set_format(rv1::MESH_FORMAT_PLY);
+  rv1::LearnObjectResponse response;
+  grpc::Status status = Learn(shape, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_NE(status.error_message().find("point-pair-feature"), std::string::npos);
+
+  rv1::LearnObjectRequest views;
+  views.set_name("bracket");
+  views.mutable_views()->add_views();
+  EXPECT_EQ(LearnCode(views), grpc::StatusCode::UNIMPLEMENTED);
+}
+
+// --- Recognize -------------------------------------------------------------------------------------
+
+TEST_F(ServiceTest, RecognizeOverEmptyCatalogueFindsNothing) {
+  rv1::RecognizeResponse response;
+  grpc::Status status = Recognize(RecognizeRequestFor(EncodePng(TexturedImage(320, 240, 10))), &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(response.detections_size(), 0);
+  EXPECT_GE(response.timings().total_ms(), response.timings().decode_ms());
+}
+
+TEST_F(ServiceTest, RecognizeRestrictsToObjectIds) {
+  const rv1::ObjectRef a = LearnTextured("a", 11);
+  const rv1::ObjectRef b = LearnTextured("b", 12);
+  rv1::RecognizeRequest request = RecognizeRequestFor(EncodePng(TexturedImage(320, 240, 11)));
+  request.add_object_ids(b.id());
+  rv1::RecognizeResponse response;
+  ASSERT_TRUE(Recognize(request, &response).ok());
+  ASSERT_GT(response.detections_size(), 0);
+  for (const rv1::Detection& d : response.detections()) {
+    EXPECT_EQ(d.object().id(), b.id());
+    EXPECT_EQ(d.object().name(), "b");
+    EXPECT_EQ(d.object().version(), 1u);
+  }
+
+  request.clear_object_ids();
+  ASSERT_TRUE(Recognize(request, &response).ok());
+  std::set<std::string> seen;
+  for (const rv1::Detection& d : response.detections()) seen.insert(d.object().id());
+  EXPECT_EQ(seen, (std::set<std::string>{a.id(), b.id()}));
+}
+
+TEST_F(ServiceTest, RecognizeBadInput) {
+  rv1::RecognizeResponse response;
+  rv1::RecognizeRequest unknown = RecognizeRequestFor(EncodePng(TexturedImage(128, 128, 13)));
+  unknown.add_object_ids("424242");
+  EXPECT_EQ(Recognize(unknown, &response).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  EXPECT_EQ(Recognize(RecognizeRequestFor(""), &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Recognize(RecognizeRequestFor("garbage"), &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Recognize(RecognizeRequestFor(EncodePng(TexturedImage(600, 600, 14))), &response)
+                .error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Recognize(rv1::RecognizeRequest(), &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  rv1::RecognizeRequest pipeline = RecognizeRequestFor(EncodePng(TexturedImage(128, 128, 13)));
+  pipeline.set_planar_pipeline(static_cast<rv1::PlanarPipeline>(7));
+  EXPECT_EQ(Recognize(pipeline, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  rv1::RecognizeRequest cloud;
+  cloud.mutable_cloud()->set_xyz(std::string(12, '\0'));
+  EXPECT_EQ(Recognize(cloud, &response).error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  rv1::RecognizeRequest depth;
+  depth.mutable_depth()->set_encoding(rv1::DEPTH_ENCODING_UINT16_MM);
+  EXPECT_EQ(Recognize(depth, &response).error_code(), grpc::StatusCode::UNIMPLEMENTED);
+}
+
+TEST_F(ServiceTest, MessagesAboveGrpcDefaultLimitArrive) {
+  // 5.2 MB, above gRPC's default 4 MiB receive limit: the server must see it (and reject its pixels),
+  // not refuse the message.
+  rv1::RecognizeRequest request;
+  rv1::RawImage& raw = *request.mutable_image()->mutable_raw();
+  raw.set_format(rv1::PIXEL_FORMAT_GRAY8);
+  raw.set_width(2600);
+  raw.set_height(2000);
+  raw.set_data(std::string(2600 * 2000, '\x40'));
+  rv1::RecognizeResponse response;
+  grpc::Status status = Recognize(request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+}
+
+TEST_F(ServiceTest, MessagesAboveMaxMessageBytesAreResourceExhausted) {
+  server::ServerOptions options = Options();
+  options.max_message_bytes = 1 << 20;
+  StartServer(options);
+  rv1::RecognizeRequest request = RecognizeRequestFor(std::string(2 << 20, 'x'));
+  rv1::RecognizeResponse response;
+  EXPECT_EQ(Recognize(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+}
+
+// --- EstimatePose, TrackStream ---------------------------------------------------------------------
+
+TEST_F(ServiceTest, EstimatePoseIsUnimplemented) {
+  grpc::ClientContext context;
+  rv1::EstimatePoseRequest request;
+  rv1::EstimatePoseResponse response;
+  grpc::Status status = stub_->EstimatePose(&context, request, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_NE(status.error_message().find("EstimatePose"), std::string::npos);
+}
+
+TEST_F(ServiceTest, TrackStreamIsUnimplemented) {
+  grpc::ClientContext context;
+  auto stream = stub_->TrackStream(&context);
+  rv1::TrackRequest request;
+  request.set_object_id("1");
+  stream->Write(request);  // may fail once the server has answered; the status says why
+  stream->WritesDone();
+  rv1::TrackResponse response;
+  EXPECT_FALSE(stream->Read(&response));
+  grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_NE(status.error_message().find("TrackStream"), std::string::npos);
+}
+
+// --- ListObjects, GetObject, DeleteObject ----------------------------------------------------------
+
+TEST_F(ServiceTest, ListPagesThroughEveryObjectOnce) {
+  std::vector<std::string> learned;
+  for (int i = 0; i < 5; ++i) learned.push_back(LearnTextured("object-" + std::to_string(i), 20 + i).id());
+
+  std::vector<std::string> listed;
+  std::vector<int> page_sizes;
+  std::string token;
+  do {
+    rv1::ListObjectsResponse page;
+    grpc::Status status = List(2, token, &page);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    page_sizes.push_back(page.objects_size());
+    for (const rv1::ObjectInfo& o : page.objects()) {
+      listed.push_back(o.id());
+      EXPECT_EQ(o.kind(), rv1::MODEL_KIND_PLANAR_ZERNIKE);
+      EXPECT_EQ(o.latest_version(), 1u);
+      EXPECT_EQ(o.versions_size(), 0);  // only GetObject fills them
+    }
+    token = page.next_page_token();
+  } while (!token.empty() && page_sizes.size() < 10);
+  EXPECT_EQ(page_sizes, (std::vector<int>{2, 2, 1}));
+  EXPECT_EQ(listed, learned);
+
+  rv1::ListObjectsResponse all;
+  ASSERT_TRUE(List(0, "", &all).ok());
+  EXPECT_EQ(all.objects_size(), 5);
+  EXPECT_TRUE(all.next_page_token().empty());
+}
+
+TEST_F(ServiceTest, ListRejectsBadPaging) {
+  rv1::ListObjectsResponse response;
+  EXPECT_TRUE(List(1000, "", &response).ok());
+  EXPECT_EQ(List(1001, "", &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(List(10, "not-a-token", &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(List(10, "-1", &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(ServiceTest, GetByIdOrNameWithVersions) {
+  const rv1::ObjectRef ref = LearnTextured("book", 30);
+  rv1::LearnObjectRequest again = PlanarLearnRequest("", EncodePng(TexturedImage(256, 256, 31)));
+  again.set_object_id(ref.id());
+  ASSERT_EQ(LearnCode(again), grpc::StatusCode::OK);
+
+  rv1::GetObjectResponse by_id;
+  ASSERT_TRUE(Get(ref.id(), "", &by_id).ok());
+  EXPECT_EQ(by_id.object().name(), "book");
+  EXPECT_EQ(by_id.object().latest_version(), 2u);
+  ASSERT_EQ(by_id.object().versions_size(), 2);
+  EXPECT_EQ(by_id.object().versions(0).version(), 1u);
+  EXPECT_EQ(by_id.object().versions(1).version(), 2u);
+  EXPECT_EQ(by_id.object().versions(1).kind(), rv1::MODEL_KIND_PLANAR_ZERNIKE);
+  EXPECT_GT(by_id.object().versions(1).model_bytes(), 0u);
+  EXPECT_TRUE(by_id.object().versions(1).summary().starts_with("features="));
+
+  rv1::GetObjectResponse by_name;
+  ASSERT_TRUE(Get("", "book", &by_name).ok());
+  EXPECT_EQ(by_name.object().id(), ref.id());
+  EXPECT_EQ(by_name.object().versions_size(), 2);
+
+  rv1::GetObjectResponse response;
+  EXPECT_EQ(Get(ref.id(), "book", &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Get("", "", &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Get("999999", "", &response).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Get("", "no such thing", &response).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(ServiceTest, DeleteVersionThenObject) {
+  const rv1::ObjectRef ref = LearnTextured("can", 40);
+  rv1::LearnObjectRequest again = PlanarLearnRequest("", EncodePng(TexturedImage(256, 256, 41)));
+  again.set_object_id(ref.id());
+  ASSERT_EQ(LearnCode(again), grpc::StatusCode::OK);
+
+  rv1::DeleteObjectResponse deleted;
+  ASSERT_TRUE(Delete(ref.id(), 1, &deleted).ok());
+  EXPECT_EQ(deleted.deleted_versions(), 1u);
+  rv1::GetObjectResponse got;
+  ASSERT_TRUE(Get(ref.id(), "", &got).ok());
+  ASSERT_EQ(got.object().versions_size(), 1);
+  EXPECT_EQ(got.object().versions(0).version(), 2u);
+
+  EXPECT_EQ(Delete(ref.id(), 1, &deleted).error_code(), grpc::StatusCode::NOT_FOUND);
+  ASSERT_TRUE(Delete(ref.id(), 0, &deleted).ok());
+  EXPECT_EQ(deleted.deleted_versions(), 1u);
+  EXPECT_EQ(Get(ref.id(), "", &got).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Delete(ref.id(), 0, &deleted).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Delete("", 0, &deleted).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // The name is free again.
+  EXPECT_EQ(LearnCode(PlanarLearnRequest("can", EncodePng(TexturedImage(256, 256, 42)))),
+            grpc::StatusCode::OK);
+}
+
+// --- Admission, deadlines, health ------------------------------------------------------------------
+
+class GatedServiceTest : public ServiceTest {
+ protected:
+  void SetUp() override {}
+
+  void StartGated(int max_concurrent, int max_queue) {
+    gate_ = std::make_shared<server::AdmissionGate>(max_concurrent, max_queue);
+    server::ServerOptions options = Options();
+    options.service.gate = gate_;
+    StartServer(options);
+  }
+
+  // Takes one slot, as a running heavy call would.
+  server::AdmissionGate::Ticket Occupy() {
+    auto ticket = gate_->Enter(std::chrono::system_clock::now(), nullptr);
+    EXPECT_TRUE(ticket.ok()) << ticket.status();
+    return *std::move(ticket);
+  }
+
+  std::shared_ptr<server::AdmissionGate> gate_;
+};
+
+TEST_F(GatedServiceTest, FullGateIsResourceExhausted) {
+  StartGated(1, 0);
+  const std::string png = EncodePng(TexturedImage(256, 256, 50));
+  {
+    server::AdmissionGate::Ticket busy = Occupy();
+    rv1::RecognizeResponse response;
+    grpc::Status status = Recognize(RecognizeRequestFor(png), &response);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_TRUE(status.error_message().starts_with("server busy: ")) << status.error_message();
+    EXPECT_EQ(LearnCode(PlanarLearnRequest("late", png)), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    // Light calls do not pass the gate.
+    rv1::ListObjectsResponse list;
+    EXPECT_TRUE(List(0, "", &list).ok());
+  }
+  rv1::RecognizeResponse response;
+  EXPECT_TRUE(Recognize(RecognizeRequestFor(png), &response).ok());
+}
+
+TEST_F(GatedServiceTest, QueuedCallGivesUpAtItsDeadline) {
+  StartGated(1, 1);
+  const std::string png = EncodePng(TexturedImage(256, 256, 51));
+  {
+    server::AdmissionGate::Ticket busy = Occupy();
+    rv1::RecognizeResponse response;
+    const auto start = std::chrono::steady_clock::now();
+    grpc::Status status = Recognize(RecognizeRequestFor(png), &response, std::chrono::milliseconds(300));
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(250));
+  }
+  // The waiter left the line and the slot is free again: a call with a generous deadline goes through.
+  rv1::RecognizeResponse response;
+  grpc::Status status = Recognize(RecognizeRequestFor(png), &response);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+}
+
+TEST_F(ServiceTest, DeadlineExceededWhileRecognizing) {
+  LearnTextured("target", 60);
+  // A big busy scene and a deadline far shorter than recognising it takes.
+  rv1::RecognizeRequest request = RecognizeRequestFor(EncodePng(testing_server::NoiseImage(540, 540, 61)));
+  rv1::RecognizeResponse response;
+  EXPECT_EQ(Recognize(request, &response, std::chrono::milliseconds(5)).error_code(),
+            grpc::StatusCode::DEADLINE_EXCEEDED);
+  // The server is still healthy afterwards.
+  EXPECT_TRUE(Recognize(request, &response).ok());
+}
+
+grpc::health::v1::HealthCheckResponse::ServingStatus Health(TestServer& server,
+                                                             const std::string& service) {
+  auto stub = grpc::health::v1::Health::NewStub(server.NewChannel());
+  grpc::ClientContext context;
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  grpc::Status status = stub->Check(&context, request, &response);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  return response.status();
+}
+
+TEST_F(ServiceTest, HealthIsNotServingUntilTheStoreIsOpen) {
+  StartServer(Options(), /*attach_store=*/false);
+  using grpc::health::v1::HealthCheckResponse;
+  EXPECT_EQ(Health(*server_, ""), HealthCheckResponse::NOT_SERVING);
+  EXPECT_EQ(Health(*server_, "recognition.v1.Recognition"), HealthCheckResponse::NOT_SERVING);
+  rv1::ListObjectsResponse list;
+  EXPECT_EQ(List(0, "", &list).error_code(), grpc::StatusCode::UNAVAILABLE);
+
+  ASSERT_TRUE(server_->AttachStore().ok());
+  EXPECT_EQ(Health(*server_, ""), HealthCheckResponse::SERVING);
+  EXPECT_EQ(Health(*server_, "recognition.v1.Recognition"), HealthCheckResponse::SERVING);
+  EXPECT_TRUE(List(0, "", &list).ok());
+}
+
+}  // namespace
