@@ -1,0 +1,215 @@
+// The recog binary, run as a child process against an in-process server.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tests/server/test_server.h"
+#include "tests/test_data.h"
+
+namespace {
+
+using google::protobuf::Struct;
+using google::protobuf::Value;
+using testing_server::TestServer;
+
+struct Outcome {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+class RecogCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    absl::StatusOr<std::unique_ptr<TestServer>> server =
+        TestServer::Start(testing_server::QuietOptions());
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    static std::atomic<int> counter{0};
+    dir_ = std::filesystem::temp_directory_path() /
+           ("recog-cli-test-" + std::to_string(getpid()) + "-" + std::to_string(counter++));
+    std::filesystem::create_directories(dir_);
+  }
+
+  void TearDown() override {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir_, ignored);
+  }
+
+  // Runs `recog <args>` (a shell fragment) with the given environment prefix.
+  Outcome Recog(const std::string& args, const std::string& env = "") {
+    const std::string err_path = (dir_ / "stderr.txt").string();
+    const std::string command =
+        env + " " + RECOG_BIN_DIR "/recog " + args + " 2>'" + err_path + "'";
+    Outcome run;
+    FILE* pipe = popen(command.c_str(), "r");
+    if (pipe == nullptr) return run;
+    char buffer[4096];
+    size_t n;
+    while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) run.out.append(buffer, n);
+    const int status = pclose(pipe);
+    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    run.err = testing_server::ReadFile(err_path);
+    return run;
+  }
+
+  std::string Server() const { return "--server " + server_->address(); }
+
+  std::string WriteFile(const std::string& name, const std::string& bytes) {
+    const std::string path = (dir_ / name).string();
+    FILE* f = std::fopen(path.c_str(), "wb");
+    std::fwrite(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+    return path;
+  }
+
+  static Struct ParseJson(const std::string& text) {
+    Struct parsed;
+    EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(text, &parsed).ok()) << text;
+    return parsed;
+  }
+
+  static bool Has(const Struct& s, const std::string& key) { return s.fields().contains(key); }
+
+  std::unique_ptr<TestServer> server_;
+  std::filesystem::path dir_;
+};
+
+TEST_F(RecogCliTest, BadUsageExitsTwo) {
+  for (const std::string args :
+       {"", "frobnicate", "--bogus list", "--deadline abc list", "--deadline -1 list",
+        "--server", "learn", "learn --width-m 0.1 x.png", "learn --name a x.png",
+        "learn --name a --width-m wide x.png", "recognize", "recognize --pipeline fast x.png",
+        "get", "get 1 --name a", "delete", "delete 1 --version 0", "list extra"}) {
+    const Outcome run = Recog(Server() + " " + args);
+    EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
+    EXPECT_FALSE(run.err.empty()) << args;
+    EXPECT_TRUE(run.out.empty()) << args;
+  }
+}
+
+TEST_F(RecogCliTest, HelpExitsZero) {
+  const Outcome run = Recog("help");
+  EXPECT_EQ(run.exit_code, 0);
+  EXPECT_NE(run.out.find("usage: recog"), std::string::npos);
+  EXPECT_EQ(Recog("--help").exit_code, 0);
+}
+
+TEST_F(RecogCliTest, CallErrorsNameTheCodeAndExitOne) {
+  const Outcome missing = Recog(Server() + " get 424242");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("NOT_FOUND"), std::string::npos) << missing.err;
+  EXPECT_EQ(missing.err.find('\n'), missing.err.size() - 1) << "one line: " << missing.err;
+
+  const Outcome unreadable = Recog(Server() + " learn --name a --width-m 0.1 /nonexistent.png");
+  EXPECT_EQ(unreadable.exit_code, 1);
+
+  const Outcome corrupt = Recog(Server() + " learn --name a --width-m 0.1 " + WriteFile("bad.png", "xx"));
+  EXPECT_EQ(corrupt.exit_code, 1);
+  EXPECT_NE(corrupt.err.find("INVALID_ARGUMENT"), std::string::npos) << corrupt.err;
+
+  const Outcome unreachable = Recog("--server 127.0.0.1:1 --deadline 5 list");
+  EXPECT_EQ(unreachable.exit_code, 1);
+  EXPECT_NE(unreachable.err.find("UNAVAILABLE"), std::string::npos) << unreachable.err;
+}
+
+TEST_F(RecogCliTest, JsonListHasContractKeys) {
+  const std::string png =
+      WriteFile("poster.png", testing_server::EncodePng(testing_server::TexturedImage(256, 256, 3)));
+  const Outcome learned = Recog(Server() + " --json learn --name poster --width-m 0.25 " + png);
+  ASSERT_EQ(learned.exit_code, 0) << learned.err;
+  const Struct learn = ParseJson(learned.out);
+  ASSERT_TRUE(Has(learn, "object"));
+  const Struct& ref = learn.fields().at("object").struct_value();
+  EXPECT_EQ(ref.fields().at("name").string_value(), "poster");
+  EXPECT_EQ(ref.fields().at("version").number_value(), 1);
+  EXPECT_TRUE(Has(learn, "learn_ms"));
+  EXPECT_TRUE(Has(learn.fields().at("model").struct_value(), "model_bytes"));
+
+  // The environment names the server when --server is absent.
+  const Outcome listed = Recog("--json list", "RECOG_SERVER=" + server_->address());
+  ASSERT_EQ(listed.exit_code, 0) << listed.err;
+  const Struct list = ParseJson(listed.out);
+  ASSERT_TRUE(Has(list, "objects"));
+  ASSERT_EQ(list.fields().at("objects").list_value().values_size(), 1);
+  const Struct& object = list.fields().at("objects").list_value().values(0).struct_value();
+  for (const char* key : {"id", "name", "kind", "created", "latest_version", "versions"}) {
+    EXPECT_TRUE(Has(object, key)) << key << " in " << listed.out;
+  }
+  EXPECT_EQ(object.fields().at("kind").string_value(), "MODEL_KIND_PLANAR_ZERNIKE");
+
+  const Outcome table = Recog(Server() + " list");
+  EXPECT_EQ(table.exit_code, 0);
+  EXPECT_NE(table.out.find("poster"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("planar_zernike"), std::string::npos) << table.out;
+}
+
+TEST_F(RecogCliTest, JsonRecognizeHasContractKeysAndAnnotates) {
+  RECOG_REQUIRE_FILE(model, testdata::Shared("2d/box/box.png"));
+  RECOG_REQUIRE_FILE(scene, testdata::Shared("2d/box/box_in_scene.png"));
+  ASSERT_EQ(Recog(Server() + " learn --name box --width-m 0.12 " + model).exit_code, 0);
+  const std::string annotated = (dir_ / "annotated.png").string();
+  const Outcome run = Recog(Server() + " --json recognize --annotate " + annotated + " " + scene);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Struct response = ParseJson(run.out);
+  ASSERT_TRUE(Has(response, "detections")) << run.out;
+  ASSERT_TRUE(Has(response, "timings")) << run.out;
+  ASSERT_GE(response.fields().at("detections").list_value().values_size(), 1);
+  const Struct& d = response.fields().at("detections").list_value().values(0).struct_value();
+  for (const char* key : {"object", "score", "present", "homography", "outline", "instance",
+                          "inliers", "matches"}) {
+    EXPECT_TRUE(Has(d, key)) << key << " in " << run.out;
+  }
+  const Struct& ref = d.fields().at("object").struct_value();
+  for (const char* key : {"id", "name", "version"}) EXPECT_TRUE(Has(ref, key)) << key;
+  EXPECT_EQ(ref.fields().at("name").string_value(), "box");
+  EXPECT_TRUE(d.fields().at("present").bool_value());
+  EXPECT_EQ(d.fields().at("homography").list_value().values_size(), 9);
+  EXPECT_EQ(d.fields().at("homography").list_value().values(8).kind_case(), Value::kNumberValue);
+
+  const cv::Mat input = cv::imread(scene, cv::IMREAD_COLOR);
+  const cv::Mat drawn = cv::imread(annotated, cv::IMREAD_COLOR);
+  ASSERT_FALSE(drawn.empty()) << annotated;
+  EXPECT_EQ(drawn.size(), input.size());
+  EXPECT_GT(cv::norm(drawn, input, cv::NORM_L1), 0) << "nothing was drawn";
+
+  const Outcome table = Recog(Server() + " recognize --object-id " + ref.fields().at("id").string_value() +
+                          " " + scene);
+  EXPECT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("box"), std::string::npos);
+  EXPECT_NE(table.out.find("yes"), std::string::npos) << table.out;
+}
+
+TEST_F(RecogCliTest, GetAndDelete) {
+  const std::string png =
+      WriteFile("mug.png", testing_server::EncodePng(testing_server::TexturedImage(256, 256, 4)));
+  const Outcome learned = Recog(Server() + " --json learn --name mug --width-m 0.1 " + png);
+  ASSERT_EQ(learned.exit_code, 0) << learned.err;
+  const std::string id =
+      ParseJson(learned.out).fields().at("object").struct_value().fields().at("id").string_value();
+  ASSERT_EQ(Recog(Server() + " learn --object-id " + id + " --width-m 0.1 " + png).exit_code, 0);
+
+  const Outcome got = Recog(Server() + " --json get --name mug");
+  ASSERT_EQ(got.exit_code, 0) << got.err;
+  const Struct object = ParseJson(got.out).fields().at("object").struct_value();
+  EXPECT_EQ(object.fields().at("versions").list_value().values_size(), 2);
+
+  const Outcome one = Recog(Server() + " --json delete " + id + " --version 1");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  EXPECT_EQ(ParseJson(one.out).fields().at("deleted_versions").number_value(), 1);
+  EXPECT_EQ(Recog(Server() + " delete " + id).exit_code, 0);
+  EXPECT_EQ(Recog(Server() + " get " + id).exit_code, 1);
+}
+
+}  // namespace
