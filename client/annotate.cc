@@ -13,7 +13,8 @@
 
 namespace cli {
 
-absl::Status WriteAnnotated(std::string_view image, const recognition::v1::RecognizeResponse& response,
+absl::Status WriteAnnotated(std::string_view image,
+                            const recognition::v1::RecognizeResponse& response,
                             const std::string& path) {
   const cv::Mat bytes(1, static_cast<int>(image.size()), CV_8UC1,
                       const_cast<char*>(image.data()));  // imdecode only reads it
@@ -27,7 +28,8 @@ absl::Status WriteAnnotated(std::string_view image, const recognition::v1::Recog
     if (!d.present() || d.outline_size() == 0) continue;
     std::vector<cv::Point> outline;
     for (const recognition::v1::Point2& p : d.outline()) {
-      outline.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+      outline.emplace_back(static_cast<int>(std::lround(p.x())),
+                           static_cast<int>(std::lround(p.y())));
     }
     cv::polylines(canvas, outline, /*isClosed=*/true, green, thickness, cv::LINE_AA);
     const std::string label = absl::StrFormat("%s %.2f", d.object().name(), d.score());
@@ -37,7 +39,8 @@ absl::Status WriteAnnotated(std::string_view image, const recognition::v1::Recog
     at.y = std::clamp(at.y, static_cast<int>(20 * font_scale), std::max(0, canvas.rows - 1));
     cv::putText(canvas, label, at, cv::FONT_HERSHEY_SIMPLEX, font_scale, cv::Scalar(0, 0, 0),
                 thickness + 2, cv::LINE_AA);
-    cv::putText(canvas, label, at, cv::FONT_HERSHEY_SIMPLEX, font_scale, green, thickness, cv::LINE_AA);
+    cv::putText(canvas, label, at, cv::FONT_HERSHEY_SIMPLEX, font_scale, green, thickness,
+                cv::LINE_AA);
   }
   bool written = false;
   try {

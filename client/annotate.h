@@ -10,10 +10,11 @@
 
 namespace cli {
 
-// Draws each present detection's outline, name and score on the encoded picture `image` and writes it
-// to `path`, in the format its extension names. INVALID_ARGUMENT if `image` does not decode or OpenCV
-// has no encoder for the extension, UNAVAILABLE if `path` cannot be written.
-absl::Status WriteAnnotated(std::string_view image, const recognition::v1::RecognizeResponse& response,
+// Draws each present detection's outline, name and score on the encoded picture `image` and writes
+// it to `path`, in the format its extension names. INVALID_ARGUMENT if `image` does not decode or
+// OpenCV has no encoder for the extension, UNAVAILABLE if `path` cannot be written.
+absl::Status WriteAnnotated(std::string_view image,
+                            const recognition::v1::RecognizeResponse& response,
                             const std::string& path);
 
 }  // namespace cli

@@ -34,7 +34,9 @@ absl::StatusOr<Args> ParseArgs(const std::vector<std::string>& argv, const Gramm
     const size_t eq = arg.find('=');
     const std::string name = arg.substr(2, eq == std::string::npos ? std::string::npos : eq - 2);
     if (grammar.switches.contains(name)) {
-      if (eq != std::string::npos) return absl::InvalidArgumentError(absl::StrCat("--", name, " takes no value"));
+      if (eq != std::string::npos) {
+        return absl::InvalidArgumentError(absl::StrCat("--", name, " takes no value"));
+      }
       args.switches.insert(name);
     } else if (grammar.with_value.contains(name)) {
       if (eq != std::string::npos) {

@@ -1,4 +1,5 @@
-// The command-line grammar of `recog`: options (--name VALUE, --name=VALUE, switches), then operands.
+// The command-line grammar of `recog`: options (--name VALUE, --name=VALUE, switches), then
+// operands.
 #ifndef RECOGNITION_CLIENT_CLI_ARGS_H_
 #define RECOGNITION_CLIENT_CLI_ARGS_H_
 

@@ -48,8 +48,8 @@ constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
 int Usage(absl::string_view problem) {
-  std::fprintf(stderr, "recog: %.*s\n(recog help shows the usage)\n", static_cast<int>(problem.size()),
-               problem.data());
+  std::fprintf(stderr, "recog: %.*s\n(recog help shows the usage)\n",
+               static_cast<int>(problem.size()), problem.data());
   return kExitUsage;
 }
 
@@ -99,7 +99,8 @@ std::string TimeText(const google::protobuf::Timestamp& t) {
 }
 
 int Learn(const Session& session, const std::vector<std::string>& argv) {
-  absl::StatusOr<cli::Args> args = cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id"}});
+  absl::StatusOr<cli::Args> args =
+      cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id"}});
   if (!args.ok()) return Usage(args.status().message());
   if (args->operands.size() != 1) return Usage("learn needs exactly one IMAGE");
   const std::optional<std::string> width = args->Last("width-m");
@@ -109,7 +110,9 @@ int Learn(const Session& session, const std::vector<std::string>& argv) {
   if (request.name().empty() && request.object_id().empty()) return Usage("learn needs --name");
   double width_m = 0;
   if (!width.has_value()) return Usage("learn needs --width-m");
-  if (!absl::SimpleAtod(*width, &width_m)) return Usage(absl::StrCat("--width-m: not a number: ", *width));
+  if (!absl::SimpleAtod(*width, &width_m)) {
+    return Usage(absl::StrCat("--width-m: not a number: ", *width));
+  }
   const std::string& path = args->operands[0];
   absl::StatusOr<std::string> image = ReadFile(path);
   if (!image.ok()) return Failed(image.status());
@@ -123,24 +126,26 @@ int Learn(const Session& session, const std::vector<std::string>& argv) {
   if (session.json) {
     PrintJson(*response);
   } else {
-    std::printf("learned object %s \"%s\" version %u: %s (%.0f ms)\n", response->object().id().c_str(),
-                response->object().name().c_str(), response->object().version(),
-                response->model().summary().c_str(), response->learn_ms());
+    std::printf("learned object %s \"%s\" version %u: %s (%.0f ms)\n",
+                response->object().id().c_str(), response->object().name().c_str(),
+                response->object().version(), response->model().summary().c_str(),
+                response->learn_ms());
   }
   return 0;
 }
 
 void PrintDetections(const rv1::RecognizeResponse& response) {
-  std::printf("%-8s %-24s %4s %-7s %6s %4s %7s %7s\n", "ID", "NAME", "VER", "PRESENT", "SCORE", "INST",
-              "INLIERS", "MATCHES");
+  std::printf("%-8s %-24s %4s %-7s %6s %4s %7s %7s\n", "ID", "NAME", "VER", "PRESENT", "SCORE",
+              "INST", "INLIERS", "MATCHES");
   for (const rv1::Detection& d : response.detections()) {
     std::printf("%-8s %-24s %4u %-7s %6.3f %4u %7u %7u\n", d.object().id().c_str(),
-                d.object().name().c_str(), d.object().version(), d.present() ? "yes" : "no", d.score(),
-                d.instance(), d.inliers(), d.matches());
+                d.object().name().c_str(), d.object().version(), d.present() ? "yes" : "no",
+                d.score(), d.instance(), d.inliers(), d.matches());
   }
   const rv1::Timings& t = response.timings();
-  std::printf("timings: decode %.1f ms, features %.1f ms, match %.1f ms, verify %.1f ms, total %.1f ms\n",
-              t.decode_ms(), t.features_ms(), t.match_ms(), t.verify_ms(), t.total_ms());
+  std::printf(
+      "timings: decode %.1f ms, features %.1f ms, match %.1f ms, verify %.1f ms, total %.1f ms\n",
+      t.decode_ms(), t.features_ms(), t.match_ms(), t.verify_ms(), t.total_ms());
 }
 
 int Recognize(const Session& session, const std::vector<std::string>& argv) {
@@ -175,7 +180,9 @@ int Recognize(const Session& session, const std::vector<std::string>& argv) {
     PrintDetections(*response);
   }
   if (annotate.has_value()) {
-    if (absl::Status s = cli::WriteAnnotated(*image, *response, *annotate); !s.ok()) return Failed(s);
+    if (absl::Status s = cli::WriteAnnotated(*image, *response, *annotate); !s.ok()) {
+      return Failed(s);
+    }
   }
   return 0;
 }
@@ -224,8 +231,9 @@ int Get(const Session& session, const std::vector<std::string>& argv) {
     return 0;
   }
   const rv1::ObjectInfo& o = response->object();
-  std::printf("object %s \"%s\", %s, created %s, latest version %u\n", o.id().c_str(), o.name().c_str(),
-              KindName(o.kind()).c_str(), TimeText(o.created()).c_str(), o.latest_version());
+  std::printf("object %s \"%s\", %s, created %s, latest version %u\n", o.id().c_str(),
+              o.name().c_str(), KindName(o.kind()).c_str(), TimeText(o.created()).c_str(),
+              o.latest_version());
   std::printf("%7s  %-19s %10s  %s\n", "VERSION", "CREATED", "BYTES", "SUMMARY");
   for (const rv1::ModelVersion& v : o.versions()) {
     std::printf("%7u  %-19s %10llu  %s\n", v.version(), TimeText(v.created()).c_str(),
@@ -262,8 +270,9 @@ int Delete(const Session& session, const std::vector<std::string>& argv) {
 
 int main(int argc, char** argv) {
   const std::vector<std::string> all(argv + 1, argv + argc);
-  absl::StatusOr<cli::Args> global = cli::ParseArgs(
-      all, {.with_value = {"server", "deadline"}, .switches = {"json", "help"}, .stop_at_operand = true});
+  absl::StatusOr<cli::Args> global = cli::ParseArgs(all, {.with_value = {"server", "deadline"},
+                                                          .switches = {"json", "help"},
+                                                          .stop_at_operand = true});
   if (!global.ok()) return Usage(global.status().message());
   if (global->switches.contains("help")) {
     std::fputs(kUsage, stdout);

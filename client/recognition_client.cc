@@ -11,7 +11,8 @@ namespace rv1 = recognition::v1;
 
 namespace {
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const ClientOptions& options) {
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target,
+                                           const ClientOptions& options) {
   grpc::ChannelArguments args;
   args.SetMaxSendMessageSize(options.max_message_bytes);
   args.SetMaxReceiveMessageSize(options.max_message_bytes);
@@ -27,7 +28,8 @@ absl::Status FromGrpc(const grpc::Status& status) {
 }  // namespace
 
 RecognitionClient::RecognitionClient(const std::string& target, ClientOptions options)
-    : options_(std::move(options)), stub_(rv1::Recognition::NewStub(MakeChannel(target, options_))) {}
+    : options_(std::move(options)),
+      stub_(rv1::Recognition::NewStub(MakeChannel(target, options_))) {}
 
 template <typename Response, typename Request, typename Method>
 absl::StatusOr<Response> RecognitionClient::Call(Method method, const Request& request) const {

@@ -1,5 +1,5 @@
-// A C++ client of recognition.v1.Recognition: one method per unary RPC, errors as absl::Status with the
-// gRPC code and message unchanged.
+// A C++ client of recognition.v1.Recognition: one method per unary RPC, errors as absl::Status with
+// the gRPC code and message unchanged.
 #ifndef RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_
 #define RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_
 
@@ -21,8 +21,8 @@ struct ClientOptions {
 
 class RecognitionClient {
  public:
-  // Talks to `target` (host:port, or any gRPC target string) without TLS. Connects on the first call;
-  // a server that is not up makes calls fail at once with UNAVAILABLE.
+  // Talks to `target` (host:port, or any gRPC target string) without TLS. Connects on the first
+  // call; a server that is not up makes calls fail at once with UNAVAILABLE.
   explicit RecognitionClient(const std::string& target, ClientOptions options = {});
 
   RecognitionClient(const RecognitionClient&) = delete;

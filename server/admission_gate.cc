@@ -36,10 +36,10 @@ absl::StatusOr<AdmissionGate::Ticket> AdmissionGate::Enter(
     return Ticket(this);
   }
   if (waiting_ >= max_queue_) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "server busy: ", running_, " heavy calls running and ", waiting_,
-        " waiting (limits --max-concurrent=", max_concurrent_, " --max-queue=", max_queue_,
-        "); retry with back-off"));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("server busy: ", running_, " heavy calls running and ", waiting_,
+                     " waiting (limits --max-concurrent=", max_concurrent_,
+                     " --max-queue=", max_queue_, "); retry with back-off"));
   }
   ++waiting_;
   absl::Status status;

@@ -1,5 +1,5 @@
-// Bounds the heavy RPCs (learning, recognition) a server runs at once, so a burst queues briefly or is
-// turned away instead of thrashing the CPU and memory of the robot's computer.
+// Bounds the heavy RPCs (learning, recognition) a server runs at once, so a burst queues briefly or
+// is turned away instead of thrashing the CPU and memory of the robot's computer.
 #ifndef RECOGNITION_SERVER_ADMISSION_GATE_H_
 #define RECOGNITION_SERVER_ADMISSION_GATE_H_
 
@@ -15,7 +15,8 @@ namespace server {
 
 class AdmissionGate {
  public:
-  // At most `max_concurrent` (>= 1) holders at once and `max_queue` (>= 0) callers waiting for a slot.
+  // At most `max_concurrent` (>= 1) holders at once and `max_queue` (>= 0) callers waiting for a
+  // slot.
   AdmissionGate(int max_concurrent, int max_queue);
 
   AdmissionGate(const AdmissionGate&) = delete;
@@ -34,8 +35,8 @@ class AdmissionGate {
     AdmissionGate* gate_;
   };
 
-  // Admits the caller at once when a slot is free and nobody waits; otherwise waits in line for a slot.
-  // RESOURCE_EXHAUSTED if the line is full, DEADLINE_EXCEEDED once `deadline` passes in line,
+  // Admits the caller at once when a slot is free and nobody waits; otherwise waits in line for a
+  // slot. RESOURCE_EXHAUSTED if the line is full, DEADLINE_EXCEEDED once `deadline` passes in line,
   // CANCELLED once `cancelled` (polled while waiting) returns true.
   absl::StatusOr<Ticket> Enter(std::chrono::system_clock::time_point deadline,
                                const std::function<bool()>& cancelled);

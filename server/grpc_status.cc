@@ -4,7 +4,8 @@
 
 namespace server {
 
-// The two enums share google.rpc.Code's numbering, so the mapping is a cast over the canonical range.
+// The two enums share google.rpc.Code's numbering, so the mapping is a cast over the canonical
+// range.
 static_assert(static_cast<int>(absl::StatusCode::kOk) == grpc::StatusCode::OK);
 static_assert(static_cast<int>(absl::StatusCode::kResourceExhausted) ==
               grpc::StatusCode::RESOURCE_EXHAUSTED);

@@ -8,7 +8,8 @@
 
 namespace server {
 
-// Same code (both follow google.rpc.Code), same message. Codes outside the canonical set become UNKNOWN.
+// Same code (both follow google.rpc.Code), same message. Codes outside the canonical set become
+// UNKNOWN.
 grpc::Status ToGrpcStatus(const absl::Status& status);
 
 }  // namespace server

@@ -13,10 +13,10 @@
 
 namespace server {
 
-// Decodes `image` (encoded or raw) into CV_8UC1. INVALID_ARGUMENT, naming `field`, if it is missing,
-// empty, unreadable, inconsistent or larger than `max_pixels`.
-absl::StatusOr<cv::Mat> GrayFromProto(const recognition::v1::Image& image,
-                                      absl::string_view field, int64_t max_pixels);
+// Decodes `image` (encoded or raw) into CV_8UC1. INVALID_ARGUMENT, naming `field`, if it is
+// missing, empty, unreadable, inconsistent or larger than `max_pixels`.
+absl::StatusOr<cv::Mat> GrayFromProto(const recognition::v1::Image& image, absl::string_view field,
+                                      int64_t max_pixels);
 
 }  // namespace server
 

@@ -22,12 +22,14 @@ ABSL_FLAG(std::string, store, "./recognition.db", "SQLite model store path (crea
 ABSL_FLAG(int, threads, 0,
           "most gRPC worker threads; 0: max-concurrent + max-queue + 4, so light calls never wait "
           "behind heavy ones");
-ABSL_FLAG(int64_t, cache_bytes, int64_t{256} << 20, "memory for decoded models and catalogue indexes");
+ABSL_FLAG(int64_t, cache_bytes, int64_t{256} << 20,
+          "memory for decoded models and catalogue indexes");
 ABSL_FLAG(int, max_concurrent, 0,
           "heavy calls (LearnObject, Recognize) running at once; 0: one per hardware thread");
 ABSL_FLAG(int, max_queue, 16, "heavy calls waiting for a slot; more are RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, max_message_bytes, 64 << 20, "largest request or response message");
-ABSL_FLAG(int64_t, max_image_pixels, 40'000'000, "largest decoded input image; more is INVALID_ARGUMENT");
+ABSL_FLAG(int64_t, max_image_pixels, 40'000'000,
+          "largest decoded input image; more is INVALID_ARGUMENT");
 ABSL_FLAG(int, shutdown_grace_seconds, 10,
           "on SIGTERM/SIGINT, how long running calls may finish before they are cancelled");
 ABSL_FLAG(bool, log_rpcs, true, "log one line per call (method, status, ms) to stderr");
@@ -97,7 +99,8 @@ int main(int argc, char** argv) {
   int signal = 0;
   sigwait(&signals, &signal);
   const int grace = std::max(0, absl::GetFlag(FLAGS_shutdown_grace_seconds));
-  std::fprintf(stderr, "recognition-server: %s, shutting down (grace %d s)\n", strsignal(signal), grace);
+  std::fprintf(stderr, "recognition-server: %s, shutting down (grace %d s)\n", strsignal(signal),
+               grace);
   (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(grace));
   std::fprintf(stderr, "recognition-server: stopped\n");
   return 0;

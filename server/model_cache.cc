@@ -44,14 +44,18 @@ absl::StatusOr<std::shared_ptr<const vision::PlanarModel>> ModelCache::Model(
   std::string key = absl::StrCat("model/", entry.object.id, ":", entry.model.version);
   {
     std::lock_guard lock(mu_);
-    if (const Value* hit = Find(key)) return std::get<std::shared_ptr<const vision::PlanarModel>>(*hit);
+    if (const Value* hit = Find(key)) {
+      return std::get<std::shared_ptr<const vision::PlanarModel>>(*hit);
+    }
   }
   // Concurrent misses of one key both decode it; the work is wasted but the result is the same.
   absl::StatusOr<std::string> blob = store.ReadBlob(entry.object.id, entry.model.version);
   if (absl::IsNotFound(blob.status())) return nullptr;
   const std::string what =
       absl::StrCat("object ", entry.object.id, " version ", entry.model.version, ": ");
-  if (!blob.ok()) return absl::Status(blob.status().code(), what + std::string(blob.status().message()));
+  if (!blob.ok()) {
+    return absl::Status(blob.status().code(), what + std::string(blob.status().message()));
+  }
   absl::StatusOr<vision::PlanarModel> model = vision::DecodePlanarModel(*blob);
   if (!model.ok()) {
     // A stored model that does not decode is damaged data, not a bad request.

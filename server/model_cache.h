@@ -1,9 +1,9 @@
 // Decoded planar models and the catalogues indexed from them, shared by every RPC of a server.
 //
-// Keys are (object id, version): a stored version never changes, so a cached entry is never stale, even
-// when another process re-learns an object (that is a new version, a new key). A catalogue is keyed by
-// the exact set of (id, version) it indexes plus its descriptor kind. Deleted versions age out.
-// Internal to the service: it brings vision's (and OpenCV's) headers with it.
+// Keys are (object id, version): a stored version never changes, so a cached entry is never stale,
+// even when another process re-learns an object (that is a new version, a new key). A catalogue is
+// keyed by the exact set of (id, version) it indexes plus its descriptor kind. Deleted versions age
+// out. Internal to the service: it brings vision's (and OpenCV's) headers with it.
 #ifndef RECOGNITION_SERVER_MODEL_CACHE_H_
 #define RECOGNITION_SERVER_MODEL_CACHE_H_
 
@@ -25,16 +25,16 @@ namespace server {
 
 class ModelCache {
  public:
-  // Holds up to about `capacity_bytes` of models and indexes, least recently used out first. An item
-  // larger than that is built and returned but not kept.
+  // Holds up to about `capacity_bytes` of models and indexes, least recently used out first. An
+  // item larger than that is built and returned but not kept.
   explicit ModelCache(size_t capacity_bytes);
 
   ModelCache(const ModelCache&) = delete;
   ModelCache& operator=(const ModelCache&) = delete;
 
-  // The catalogue of `entries` (planar models, in id order) for `descriptor`, its entry keys the object
-  // ids. Missing models are read from `store` and decoded. A version deleted since `entries` was read is
-  // left out. DATA_LOSS and decoding errors name the object and version. Thread-safe.
+  // The catalogue of `entries` (planar models, in id order) for `descriptor`, its entry keys the
+  // object ids. Missing models are read from `store` and decoded. A version deleted since `entries`
+  // was read is left out. DATA_LOSS and decoding errors name the object and version. Thread-safe.
   absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> Catalogue(
       store::ModelStore& store, const std::vector<store::CatalogueEntry>& entries,
       vision::DescriptorKind descriptor);
@@ -49,8 +49,8 @@ class ModelCache {
   };
 
   // nullptr result: a version deleted meanwhile.
-  absl::StatusOr<std::shared_ptr<const vision::PlanarModel>> Model(store::ModelStore& store,
-                                                                   const store::CatalogueEntry& entry);
+  absl::StatusOr<std::shared_ptr<const vision::PlanarModel>> Model(
+      store::ModelStore& store, const store::CatalogueEntry& entry);
   const Value* Find(const std::string& key);  // marks it most recently used; mu_ held
   void Insert(std::string key, Value value, size_t bytes);
 
@@ -58,7 +58,7 @@ class ModelCache {
   std::mutex mu_;
   std::list<Item> lru_;  // most recently used first; guarded by mu_
   std::unordered_map<std::string, std::list<Item>::iterator> index_;  // guarded by mu_
-  size_t bytes_ = 0;  // guarded by mu_
+  size_t bytes_ = 0;                                                  // guarded by mu_
 };
 
 }  // namespace server

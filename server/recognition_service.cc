@@ -47,8 +47,8 @@ grpc::Status Run(bool log, absl::string_view method, Body&& body) {
   const Clock::time_point start = Clock::now();
   const absl::Status status = body();
   if (log) {
-    std::fprintf(stderr, "rpc %.*s %s %.1f ms%s%.*s\n", static_cast<int>(method.size()), method.data(),
-                 absl::StatusCodeToString(status.code()).c_str(), MsSince(start),
+    std::fprintf(stderr, "rpc %.*s %s %.1f ms%s%.*s\n", static_cast<int>(method.size()),
+                 method.data(), absl::StatusCodeToString(status.code()).c_str(), MsSince(start),
                  status.ok() ? "" : ": ", static_cast<int>(status.message().size()),
                  status.message().data());
   }
@@ -76,7 +76,8 @@ class CallStop {
   const grpc::ServerContext* context_;
 };
 
-// Replaces a NOT_FOUND message with one naming what the caller asked for; other errors pass through.
+// Replaces a NOT_FOUND message with one naming what the caller asked for; other errors pass
+// through.
 absl::Status NamedNotFound(const absl::Status& status, absl::string_view what) {
   if (absl::IsNotFound(status)) return absl::NotFoundError(absl::StrCat(what, " not found"));
   return status;
@@ -90,10 +91,11 @@ absl::Status CheckName(absl::string_view name) {
   for (size_t i = 0; i < name.size(); ++i) {
     const auto c = static_cast<unsigned char>(name[i]);
     // C0 controls and DEL are single bytes; C1 controls (U+0080..U+009F) are 0xC2 0x80..0x9F.
-    const bool c1 = c == 0xC2 && i + 1 < name.size() &&
-                    static_cast<unsigned char>(name[i + 1]) <= 0x9F;
+    const bool c1 =
+        c == 0xC2 && i + 1 < name.size() && static_cast<unsigned char>(name[i + 1]) <= 0x9F;
     if (c < 0x20 || c == 0x7F || c1) {
-      return absl::InvalidArgumentError(absl::StrCat("name contains a control character at byte ", i));
+      return absl::InvalidArgumentError(
+          absl::StrCat("name contains a control character at byte ", i));
     }
     if ((c & 0xC0) != 0x80) ++chars;  // counts UTF-8 lead bytes: characters
   }
@@ -112,9 +114,9 @@ absl::Status CheckPlanarSource(const rv1::PlanarSource& planar) {
   const int n2 = planar.image_points_size();
   const int n3 = planar.cad_points_size();
   if (!((n2 == 0 && n3 == 0) || (n2 == 4 && n3 == 4))) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("planar.image_points and planar.cad_points must both have 0 or both 4 points, got ",
-                     n2, " and ", n3));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "planar.image_points and planar.cad_points must both have 0 or both 4 points, got ", n2,
+        " and ", n3));
   }
   for (const rv1::Point2& p : planar.image_points()) {
     if (!std::isfinite(p.x()) || !std::isfinite(p.y())) {
@@ -221,7 +223,9 @@ void RecognitionService::AttachStore(std::shared_ptr<store::ModelStore> store) {
 
 absl::StatusOr<std::shared_ptr<store::ModelStore>> RecognitionService::Store() const {
   std::lock_guard lock(store_mu_);
-  if (store_ == nullptr) return absl::UnavailableError("the model store is not open yet; retry shortly");
+  if (store_ == nullptr) {
+    return absl::UnavailableError("the model store is not open yet; retry shortly");
+  }
   return store_;
 }
 
@@ -326,17 +330,21 @@ absl::Status RecognitionService::Learn(grpc::ServerContext* context,
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
 
-  absl::StatusOr<cv::Mat> gray = GrayFromProto(planar.image(), "planar.image", options_.max_image_pixels);
+  absl::StatusOr<cv::Mat> gray =
+      GrayFromProto(planar.image(), "planar.image", options_.max_image_pixels);
   if (!gray.ok()) return gray.status();
   absl::StatusOr<vision::PlanarModel> model = vision::LearnPlanarModel(*gray, planar.width_m());
   if (!model.ok()) return model.status();
   for (const rv1::Point2& p : planar.image_points()) model->image_points.push_back({p.x(), p.y()});
-  for (const rv1::Point3& p : planar.cad_points()) model->cad_points.push_back({p.x(), p.y(), p.z()});
+  for (const rv1::Point3& p : planar.cad_points()) {
+    model->cad_points.push_back({p.x(), p.y(), p.z()});
+  }
   model->cad_model = planar.cad_model().data();
 
   store::NewModel stored;
   stored.method = std::string(vision::kPlanarModelMethod);
-  stored.parameters = absl::StrCat("max_model_features=", vision::PlanarOptions{}.max_model_features);
+  stored.parameters =
+      absl::StrCat("max_model_features=", vision::PlanarOptions{}.max_model_features);
   stored.summary = absl::StrFormat("features=%d image=%dx%d width_m=%g", model->features.size(),
                                    model->image_width, model->image_height, planar.width_m());
   stored.blob = vision::EncodePlanarModel(*model);
@@ -386,8 +394,8 @@ absl::Status RecognitionService::RecognizeImage(grpc::ServerContext* context,
     return absl::InvalidArgumentError(absl::StrCat("max_instances: at most ", kMaxMaxInstances,
                                                    ", got ", request.max_instances()));
   }
-  options.max_instances =
-      static_cast<int>(request.max_instances() == 0 ? kDefaultMaxInstances : request.max_instances());
+  options.max_instances = static_cast<int>(request.max_instances() == 0 ? kDefaultMaxInstances
+                                                                        : request.max_instances());
 
   absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
   if (!store.ok()) return store.status();
@@ -396,13 +404,18 @@ absl::Status RecognitionService::RecognizeImage(grpc::ServerContext* context,
   const std::unordered_set<std::string> wanted(request.object_ids().begin(),
                                                request.object_ids().end());
   for (const std::string& id : wanted) {
-    const bool known = std::any_of(all->begin(), all->end(),
-                                   [&](const store::CatalogueEntry& e) { return e.object.id == id; });
-    if (!known) return absl::NotFoundError(absl::StrCat("object_ids: ", ObjectName(id), " not found"));
+    const bool known = std::any_of(all->begin(), all->end(), [&](const store::CatalogueEntry& e) {
+      return e.object.id == id;
+    });
+    if (!known) {
+      return absl::NotFoundError(absl::StrCat("object_ids: ", ObjectName(id), " not found"));
+    }
   }
   std::vector<store::CatalogueEntry> entries;
   for (store::CatalogueEntry& e : *all) {
-    if (e.object.kind != kPlanarKind || (!wanted.empty() && !wanted.contains(e.object.id))) continue;
+    if (e.object.kind != kPlanarKind || (!wanted.empty() && !wanted.contains(e.object.id))) {
+      continue;
+    }
     if (e.model.method != vision::kPlanarModelMethod) {
       return absl::FailedPreconditionError(absl::StrCat(
           ObjectName(e.object.id), " version ", e.model.version, " was stored with method ",
@@ -479,8 +492,8 @@ absl::Status RecognitionService::Get(const rv1::GetObjectRequest& request,
   const bool by_id = !request.object_id().empty();
   const std::string what = by_id ? ObjectName(request.object_id())
                                  : absl::StrCat("object named \"", request.name(), "\"");
-  absl::StatusOr<store::ObjectRecord> object = by_id ? (*store)->GetObject(request.object_id())
-                                                     : (*store)->FindObjectByName(request.name());
+  absl::StatusOr<store::ObjectRecord> object =
+      by_id ? (*store)->GetObject(request.object_id()) : (*store)->FindObjectByName(request.name());
   if (!object.ok()) return NamedNotFound(object.status(), what);
   absl::StatusOr<std::vector<store::ModelRecord>> versions = (*store)->ListVersions(object->id);
   if (!versions.ok()) return NamedNotFound(versions.status(), what);

@@ -1,5 +1,5 @@
-// recognition.v1.Recognition over the model store and vision: converts messages, checks input, calls
-// the core. No OpenCV in this header.
+// recognition.v1.Recognition over the model store and vision: converts messages, checks input,
+// calls the core. No OpenCV in this header.
 #ifndef RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
 #define RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
 
@@ -39,8 +39,8 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
   RecognitionService(const RecognitionService&) = delete;
   RecognitionService& operator=(const RecognitionService&) = delete;
 
-  // Gives the service its store. Until then every call that needs it answers UNAVAILABLE, so the server
-  // can listen (and report NOT_SERVING) while the store opens. Call once.
+  // Gives the service its store. Until then every call that needs it answers UNAVAILABLE, so the
+  // server can listen (and report NOT_SERVING) while the store opens. Call once.
   void AttachStore(std::shared_ptr<store::ModelStore> store);
 
   const AdmissionGate& gate() const { return *gate_; }
@@ -48,19 +48,21 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
   grpc::Status LearnObject(grpc::ServerContext* context,
                            const recognition::v1::LearnObjectRequest* request,
                            recognition::v1::LearnObjectResponse* response) override;
-  grpc::Status Recognize(grpc::ServerContext* context, const recognition::v1::RecognizeRequest* request,
+  grpc::Status Recognize(grpc::ServerContext* context,
+                         const recognition::v1::RecognizeRequest* request,
                          recognition::v1::RecognizeResponse* response) override;
   grpc::Status EstimatePose(grpc::ServerContext* context,
                             const recognition::v1::EstimatePoseRequest* request,
                             recognition::v1::EstimatePoseResponse* response) override;
   grpc::Status TrackStream(
       grpc::ServerContext* context,
-      grpc::ServerReaderWriter<recognition::v1::TrackResponse, recognition::v1::TrackRequest>* stream)
-      override;
+      grpc::ServerReaderWriter<recognition::v1::TrackResponse, recognition::v1::TrackRequest>*
+          stream) override;
   grpc::Status ListObjects(grpc::ServerContext* context,
                            const recognition::v1::ListObjectsRequest* request,
                            recognition::v1::ListObjectsResponse* response) override;
-  grpc::Status GetObject(grpc::ServerContext* context, const recognition::v1::GetObjectRequest* request,
+  grpc::Status GetObject(grpc::ServerContext* context,
+                         const recognition::v1::GetObjectRequest* request,
                          recognition::v1::GetObjectResponse* response) override;
   grpc::Status DeleteObject(grpc::ServerContext* context,
                             const recognition::v1::DeleteObjectRequest* request,
@@ -69,7 +71,8 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
  private:
   absl::StatusOr<std::shared_ptr<store::ModelStore>> Store() const;
 
-  absl::Status Learn(grpc::ServerContext* context, const recognition::v1::LearnObjectRequest& request,
+  absl::Status Learn(grpc::ServerContext* context,
+                     const recognition::v1::LearnObjectRequest& request,
                      recognition::v1::LearnObjectResponse& response);
   absl::Status RecognizeImage(grpc::ServerContext* context,
                               const recognition::v1::RecognizeRequest& request,

@@ -43,8 +43,9 @@ absl::StatusOr<std::unique_ptr<RecognitionServer>> RecognitionServer::Start(
   }
   std::unique_ptr<RecognitionServer> result(
       new RecognitionServer(std::move(service), std::move(server), port));
-  // The default health service starts SERVING; there is no earlier hook than this, so a probe racing
-  // the first microseconds after BuildAndStart may see SERVING while the store is still closed.
+  // The default health service starts SERVING; there is no earlier hook than this, so a probe
+  // racing the first microseconds after BuildAndStart may see SERVING while the store is still
+  // closed.
   result->SetServing(false);
   return result;
 }

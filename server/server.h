@@ -1,5 +1,5 @@
-// A running gRPC server for the recognition service, with health and reflection: what main() runs and
-// what tests and benchmarks host in-process.
+// A running gRPC server for the recognition service, with health and reflection: what main() runs
+// and what tests and benchmarks host in-process.
 #ifndef RECOGNITION_SERVER_SERVER_H_
 #define RECOGNITION_SERVER_SERVER_H_
 
@@ -20,8 +20,8 @@ struct ServerOptions {
   std::string address = "0.0.0.0:50051";
   // Largest message received or sent.
   int max_message_bytes = 64 << 20;
-  // Most gRPC worker threads; 0 means enough for every admitted and queued heavy call plus a few light
-  // ones, so listing and health never wait behind recognition.
+  // Most gRPC worker threads; 0 means enough for every admitted and queued heavy call plus a few
+  // light ones, so listing and health never wait behind recognition.
   int threads = 0;
   ServiceOptions service;
 };
@@ -44,15 +44,15 @@ class RecognitionServer {
   // Hands the service its store and reports SERVING.
   void AttachStore(std::shared_ptr<store::ModelStore> store);
 
-  // Stops accepting calls, lets running ones finish until `deadline`, cancels the rest and waits for
-  // them. Idempotent.
+  // Stops accepting calls, lets running ones finish until `deadline`, cancels the rest and waits
+  // for them. Idempotent.
   void Shutdown(std::chrono::system_clock::time_point deadline);
 
   RecognitionService& service() { return *service_; }
 
  private:
-  RecognitionServer(std::unique_ptr<RecognitionService> service, std::unique_ptr<grpc::Server> server,
-                    int port);
+  RecognitionServer(std::unique_ptr<RecognitionService> service,
+                    std::unique_ptr<grpc::Server> server, int port);
   void SetServing(bool serving);
 
   const std::unique_ptr<RecognitionService> service_;

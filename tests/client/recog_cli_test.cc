@@ -88,8 +88,8 @@ class RecogCliTest : public ::testing::Test {
 
 TEST_F(RecogCliTest, BadUsageExitsTwo) {
   for (const std::string args :
-       {"", "frobnicate", "--bogus list", "--deadline abc list", "--deadline -1 list",
-        "--server", "learn", "learn --width-m 0.1 x.png", "learn --name a x.png",
+       {"", "frobnicate", "--bogus list", "--deadline abc list", "--deadline -1 list", "--server",
+        "learn", "learn --width-m 0.1 x.png", "learn --name a x.png",
         "learn --name a --width-m wide x.png", "recognize", "recognize --pipeline fast x.png",
         "get", "get 1 --name a", "delete", "delete 1 --version 0", "list extra"}) {
     const Outcome run = Recog(Server() + " " + args);
@@ -115,7 +115,8 @@ TEST_F(RecogCliTest, CallErrorsNameTheCodeAndExitOne) {
   const Outcome unreadable = Recog(Server() + " learn --name a --width-m 0.1 /nonexistent.png");
   EXPECT_EQ(unreadable.exit_code, 1);
 
-  const Outcome corrupt = Recog(Server() + " learn --name a --width-m 0.1 " + WriteFile("bad.png", "xx"));
+  const Outcome corrupt =
+      Recog(Server() + " learn --name a --width-m 0.1 " + WriteFile("bad.png", "xx"));
   EXPECT_EQ(corrupt.exit_code, 1);
   EXPECT_NE(corrupt.err.find("INVALID_ARGUMENT"), std::string::npos) << corrupt.err;
 
@@ -125,8 +126,8 @@ TEST_F(RecogCliTest, CallErrorsNameTheCodeAndExitOne) {
 }
 
 TEST_F(RecogCliTest, JsonListHasContractKeys) {
-  const std::string png =
-      WriteFile("poster.png", testing_server::EncodePng(testing_server::TexturedImage(256, 256, 3)));
+  const std::string png = WriteFile(
+      "poster.png", testing_server::EncodePng(testing_server::TexturedImage(256, 256, 3)));
   const Outcome learned = Recog(Server() + " --json learn --name poster --width-m 0.25 " + png);
   ASSERT_EQ(learned.exit_code, 0) << learned.err;
   const Struct learn = ParseJson(learned.out);
@@ -167,8 +168,8 @@ TEST_F(RecogCliTest, JsonRecognizeHasContractKeysAndAnnotates) {
   ASSERT_TRUE(Has(response, "timings")) << run.out;
   ASSERT_GE(response.fields().at("detections").list_value().values_size(), 1);
   const Struct& d = response.fields().at("detections").list_value().values(0).struct_value();
-  for (const char* key : {"object", "score", "present", "homography", "outline", "instance",
-                          "inliers", "matches"}) {
+  for (const char* key :
+       {"object", "score", "present", "homography", "outline", "instance", "inliers", "matches"}) {
     EXPECT_TRUE(Has(d, key)) << key << " in " << run.out;
   }
   const Struct& ref = d.fields().at("object").struct_value();
@@ -184,8 +185,8 @@ TEST_F(RecogCliTest, JsonRecognizeHasContractKeysAndAnnotates) {
   EXPECT_EQ(drawn.size(), input.size());
   EXPECT_GT(cv::norm(drawn, input, cv::NORM_L1), 0) << "nothing was drawn";
 
-  const Outcome table = Recog(Server() + " recognize --object-id " + ref.fields().at("id").string_value() +
-                          " " + scene);
+  const Outcome table = Recog(Server() + " recognize --object-id " +
+                              ref.fields().at("id").string_value() + " " + scene);
   EXPECT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("box"), std::string::npos);
   EXPECT_NE(table.out.find("yes"), std::string::npos) << table.out;

@@ -45,9 +45,8 @@ TEST(AdmissionGateTest, WaiterGetsTheSlotWhenItFrees) {
   AdmissionGate gate(1, 1);
   std::optional<AdmissionGate::Ticket> holder;
   holder.emplace(*gate.Enter(In(std::chrono::seconds(1)), nullptr));
-  auto waiter = std::async(std::launch::async, [&] {
-    return gate.Enter(In(std::chrono::seconds(10)), nullptr).ok();
-  });
+  auto waiter = std::async(std::launch::async,
+                           [&] { return gate.Enter(In(std::chrono::seconds(10)), nullptr).ok(); });
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   // The line (one place) is taken by the waiter.
   EXPECT_EQ(gate.Enter(In(std::chrono::seconds(1)), nullptr).status().code(),
@@ -75,7 +74,9 @@ TEST(AdmissionGateTest, WaiterGivesUpWhenCancelled) {
   ASSERT_TRUE(holder.ok());
   std::atomic<bool> cancelled{false};
   auto waiter = std::async(std::launch::async, [&] {
-    return gate.Enter(In(std::chrono::seconds(30)), [&] { return cancelled.load(); }).status().code();
+    return gate.Enter(In(std::chrono::seconds(30)), [&] { return cancelled.load(); })
+        .status()
+        .code();
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   cancelled = true;

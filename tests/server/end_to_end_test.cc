@@ -152,12 +152,13 @@ TEST_F(EndToEndTest, BothPipelinesFindAWarpedPicture) {
   grpc::ClientContext context;
   rv1::LearnObjectResponse learned;
   ASSERT_TRUE(
-      stub_->LearnObject(&context, testing_server::PlanarLearnRequest("poster", model_png), &learned)
+      stub_
+          ->LearnObject(&context, testing_server::PlanarLearnRequest("poster", model_png), &learned)
           .ok());
 
   const double a = 25 * CV_PI / 180, s = 0.9;
-  const Homography truth = {s * std::cos(a), -s * std::sin(a), 200, s * std::sin(a), s * std::cos(a),
-                            60, 0, 0, 1};
+  const Homography truth = {
+      s * std::cos(a), -s * std::sin(a), 200, s * std::sin(a), s * std::cos(a), 60, 0, 0, 1};
   cv::Mat scene = testing_server::TexturedImage(640, 480, 12);
   const cv::Mat h(3, 3, CV_64F, const_cast<double*>(truth.data()));
   cv::Mat warped, mask;

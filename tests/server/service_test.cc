@@ -19,8 +19,8 @@ namespace {
 namespace rv1 = recognition::v1;
 using testing_server::EncodePng;
 using testing_server::PlanarLearnRequest;
-using testing_server::TexturedImage;
 using testing_server::TestServer;
+using testing_server::TexturedImage;
 
 constexpr int64_t kTestMaxPixels = 300'000;
 
@@ -61,8 +61,8 @@ class ServiceTest : public ::testing::Test {
   // Learns a textured picture as `name`; fails the test if it does not work.
   rv1::ObjectRef LearnTextured(const std::string& name, uint64_t seed) {
     rv1::LearnObjectResponse response;
-    grpc::Status status = Learn(PlanarLearnRequest(name, EncodePng(TexturedImage(256, 256, seed))),
-                                &response);
+    grpc::Status status =
+        Learn(PlanarLearnRequest(name, EncodePng(TexturedImage(256, 256, seed))), &response);
     EXPECT_TRUE(status.ok()) << status.error_message();
     return response.object();
   }
@@ -80,7 +80,8 @@ class ServiceTest : public ::testing::Test {
     return request;
   }
 
-  grpc::Status List(uint32_t page_size, const std::string& token, rv1::ListObjectsResponse* response) {
+  grpc::Status List(uint32_t page_size, const std::string& token,
+                    rv1::ListObjectsResponse* response) {
     grpc::ClientContext context;
     rv1::ListObjectsRequest request;
     request.set_page_size(page_size);
@@ -88,7 +89,8 @@ class ServiceTest : public ::testing::Test {
     return stub_->ListObjects(&context, request, response);
   }
 
-  grpc::Status Get(const std::string& id, const std::string& name, rv1::GetObjectResponse* response) {
+  grpc::Status Get(const std::string& id, const std::string& name,
+                   rv1::GetObjectResponse* response) {
     grpc::ClientContext context;
     rv1::GetObjectRequest request;
     request.set_object_id(id);
@@ -96,7 +98,8 @@ class ServiceTest : public ::testing::Test {
     return stub_->GetObject(&context, request, response);
   }
 
-  grpc::Status Delete(const std::string& id, uint32_t version, rv1::DeleteObjectResponse* response) {
+  grpc::Status Delete(const std::string& id, uint32_t version,
+                      rv1::DeleteObjectResponse* response) {
     grpc::ClientContext context;
     rv1::DeleteObjectRequest request;
     request.set_object_id(id);
@@ -108,7 +111,8 @@ class ServiceTest : public ::testing::Test {
   std::unique_ptr<rv1::Recognition::Stub> stub_;
 };
 
-// --- LearnObject -----------------------------------------------------------------------------------
+// --- LearnObject
+// -----------------------------------------------------------------------------------
 
 TEST_F(ServiceTest, LearnCreatesObjectVersionOne) {
   rv1::LearnObjectResponse response;
@@ -178,9 +182,11 @@ TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
     edit(request);
     cases.push_back({std::move(label), std::move(request)});
   };
-  add("empty image bytes", [](auto& r) { r.mutable_planar()->mutable_image()->mutable_encoded()->clear_data(); });
+  add("empty image bytes",
+      [](auto& r) { r.mutable_planar()->mutable_image()->mutable_encoded()->clear_data(); });
   add("corrupt image bytes", [](auto& r) {
-    r.mutable_planar()->mutable_image()->mutable_encoded()->set_data("\x89PNG\r\n\x1a\nnot really a png");
+    r.mutable_planar()->mutable_image()->mutable_encoded()->set_data(
+        "\x89PNG\r\n\x1a\nnot really a png");
   });
   add("oversized image", [](auto& r) {
     r.mutable_planar()->mutable_image()->mutable_encoded()->set_data(
@@ -203,9 +209,8 @@ TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
   add("width_m 0", [](auto& r) { r.mutable_planar()->set_width_m(0); });
   add("width_m NaN", [](auto& r) { r.mutable_planar()->set_width_m(std::nan("")); });
   add("width_m negative", [](auto& r) { r.mutable_planar()->set_width_m(-0.1); });
-  add("width_m infinite", [](auto& r) {
-    r.mutable_planar()->set_width_m(std::numeric_limits<double>::infinity());
-  });
+  add("width_m infinite",
+      [](auto& r) { r.mutable_planar()->set_width_m(std::numeric_limits<double>::infinity()); });
   add("empty name", [](auto& r) { r.set_name(""); });
   add("129-character name", [](auto& r) { r.set_name(std::string(129, 'n')); });
   add("name with a newline", [](auto& r) { r.set_name("two\nlines"); });
@@ -260,11 +265,13 @@ TEST_F(ServiceTest, LearnShapeAndViewsAreUnimplemented) {
   EXPECT_EQ(LearnCode(views), grpc::StatusCode::UNIMPLEMENTED);
 }
 
-// --- Recognize -------------------------------------------------------------------------------------
+// --- Recognize
+// -------------------------------------------------------------------------------------
 
 TEST_F(ServiceTest, RecognizeOverEmptyCatalogueFindsNothing) {
   rv1::RecognizeResponse response;
-  grpc::Status status = Recognize(RecognizeRequestFor(EncodePng(TexturedImage(320, 240, 10))), &response);
+  grpc::Status status =
+      Recognize(RecognizeRequestFor(EncodePng(TexturedImage(320, 240, 10))), &response);
   ASSERT_TRUE(status.ok()) << status.error_message();
   EXPECT_EQ(response.detections_size(), 0);
   EXPECT_GE(response.timings().total_ms(), response.timings().decode_ms());
@@ -319,8 +326,8 @@ TEST_F(ServiceTest, RecognizeBadInput) {
 }
 
 TEST_F(ServiceTest, MessagesAboveGrpcDefaultLimitArrive) {
-  // 5.2 MB, above gRPC's default 4 MiB receive limit: the server must see it (and reject its pixels),
-  // not refuse the message.
+  // 5.2 MB, above gRPC's default 4 MiB receive limit: the server must see it (and reject its
+  // pixels), not refuse the message.
   rv1::RecognizeRequest request;
   rv1::RawImage& raw = *request.mutable_image()->mutable_raw();
   raw.set_format(rv1::PIXEL_FORMAT_GRAY8);
@@ -341,7 +348,8 @@ TEST_F(ServiceTest, MessagesAboveMaxMessageBytesAreResourceExhausted) {
   EXPECT_EQ(Recognize(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
 }
 
-// --- EstimatePose, TrackStream ---------------------------------------------------------------------
+// --- EstimatePose, TrackStream
+// ---------------------------------------------------------------------
 
 TEST_F(ServiceTest, EstimatePoseIsUnimplemented) {
   grpc::ClientContext context;
@@ -366,11 +374,14 @@ TEST_F(ServiceTest, TrackStreamIsUnimplemented) {
   EXPECT_NE(status.error_message().find("TrackStream"), std::string::npos);
 }
 
-// --- ListObjects, GetObject, DeleteObject ----------------------------------------------------------
+// --- ListObjects, GetObject, DeleteObject
+// ----------------------------------------------------------
 
 TEST_F(ServiceTest, ListPagesThroughEveryObjectOnce) {
   std::vector<std::string> learned;
-  for (int i = 0; i < 5; ++i) learned.push_back(LearnTextured("object-" + std::to_string(i), 20 + i).id());
+  for (int i = 0; i < 5; ++i) {
+    learned.push_back(LearnTextured("object-" + std::to_string(i), 20 + i).id());
+  }
 
   std::vector<std::string> listed;
   std::vector<int> page_sizes;
@@ -460,7 +471,8 @@ TEST_F(ServiceTest, DeleteVersionThenObject) {
             grpc::StatusCode::OK);
 }
 
-// --- Admission, deadlines, health ------------------------------------------------------------------
+// --- Admission, deadlines, health
+// ------------------------------------------------------------------
 
 class GatedServiceTest : public ServiceTest {
  protected:
@@ -508,11 +520,13 @@ TEST_F(GatedServiceTest, QueuedCallGivesUpAtItsDeadline) {
     server::AdmissionGate::Ticket busy = Occupy();
     rv1::RecognizeResponse response;
     const auto start = std::chrono::steady_clock::now();
-    grpc::Status status = Recognize(RecognizeRequestFor(png), &response, std::chrono::milliseconds(300));
+    grpc::Status status =
+        Recognize(RecognizeRequestFor(png), &response, std::chrono::milliseconds(300));
     EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
     EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(250));
   }
-  // The waiter left the line and the slot is free again: a call with a generous deadline goes through.
+  // The waiter left the line and the slot is free again: a call with a generous deadline goes
+  // through.
   rv1::RecognizeResponse response;
   grpc::Status status = Recognize(RecognizeRequestFor(png), &response);
   EXPECT_TRUE(status.ok()) << status.error_message();
@@ -521,7 +535,8 @@ TEST_F(GatedServiceTest, QueuedCallGivesUpAtItsDeadline) {
 TEST_F(ServiceTest, DeadlineExceededWhileRecognizing) {
   LearnTextured("target", 60);
   // A big busy scene and a deadline far shorter than recognising it takes.
-  rv1::RecognizeRequest request = RecognizeRequestFor(EncodePng(testing_server::NoiseImage(540, 540, 61)));
+  rv1::RecognizeRequest request =
+      RecognizeRequestFor(EncodePng(testing_server::NoiseImage(540, 540, 61)));
   rv1::RecognizeResponse response;
   EXPECT_EQ(Recognize(request, &response, std::chrono::milliseconds(5)).error_code(),
             grpc::StatusCode::DEADLINE_EXCEEDED);
@@ -530,7 +545,7 @@ TEST_F(ServiceTest, DeadlineExceededWhileRecognizing) {
 }
 
 grpc::health::v1::HealthCheckResponse::ServingStatus Health(TestServer& server,
-                                                             const std::string& service) {
+                                                            const std::string& service) {
   auto stub = grpc::health::v1::Health::NewStub(server.NewChannel());
   grpc::ClientContext context;
   grpc::health::v1::HealthCheckRequest request;

@@ -119,7 +119,8 @@ std::string ReadFile(const std::string& path) {
   return std::move(bytes).str();
 }
 
-recognition::v1::LearnObjectRequest PlanarLearnRequest(const std::string& name, const std::string& png) {
+recognition::v1::LearnObjectRequest PlanarLearnRequest(const std::string& name,
+                                                       const std::string& png) {
   recognition::v1::LearnObjectRequest request;
   request.set_name(name);
   request.mutable_planar()->set_width_m(0.2);

@@ -53,7 +53,8 @@ std::string EncodePng(const cv::Mat& image);
 std::string ReadFile(const std::string& path);
 
 // A request learning `png` as a planar object `name` 0.2 m wide.
-recognition::v1::LearnObjectRequest PlanarLearnRequest(const std::string& name, const std::string& png);
+recognition::v1::LearnObjectRequest PlanarLearnRequest(const std::string& name,
+                                                       const std::string& png);
 
 }  // namespace testing_server
 
