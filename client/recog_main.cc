@@ -37,6 +37,7 @@ commands:
   list                      every object in the catalogue
   get ID | get --name NAME  one object and its versions
   delete ID [--version N]   delete an object, or only its version N
+  health                    SERVING (exit 0) or NOT_SERVING (exit 1), from grpc.health.v1
   help                      this text
 
 --server defaults to $RECOG_SERVER, else localhost:50051. --deadline defaults to 60 seconds.
@@ -266,6 +267,19 @@ int Delete(const Session& session, const std::vector<std::string>& argv) {
   return 0;
 }
 
+int Health(const Session& session, const std::vector<std::string>& argv) {
+  if (!argv.empty()) return Usage("health takes no arguments");
+  absl::StatusOr<bool> serving = session.client.Serving();
+  if (!serving.ok()) return Failed(serving.status());
+  const char* status = *serving ? "SERVING" : "NOT_SERVING";
+  if (session.json) {
+    std::printf("{\"status\":\"%s\"}\n", status);  // grpc.health.v1.HealthCheckResponse's JSON
+  } else {
+    std::printf("%s\n", status);
+  }
+  return *serving ? 0 : kExitFailed;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -305,5 +319,6 @@ int main(int argc, char** argv) {
   if (command == "list") return List(session, rest);
   if (command == "get") return Get(session, rest);
   if (command == "delete") return Delete(session, rest);
+  if (command == "health") return Health(session, rest);
   return Usage(absl::StrCat("unknown command ", command));
 }

@@ -5,6 +5,8 @@
 #include <grpcpp/security/credentials.h>
 #include <grpcpp/support/channel_arguments.h>
 
+#include "health.grpc.pb.h"
+
 namespace client {
 
 namespace rv1 = recognition::v1;
@@ -29,7 +31,8 @@ absl::Status FromGrpc(const grpc::Status& status) {
 
 RecognitionClient::RecognitionClient(const std::string& target, ClientOptions options)
     : options_(std::move(options)),
-      stub_(rv1::Recognition::NewStub(MakeChannel(target, options_))) {}
+      channel_(MakeChannel(target, options_)),
+      stub_(rv1::Recognition::NewStub(channel_)) {}
 
 template <typename Response, typename Request, typename Method>
 absl::StatusOr<Response> RecognitionClient::Call(Method method, const Request& request) const {
@@ -69,6 +72,17 @@ absl::StatusOr<rv1::GetObjectResponse> RecognitionClient::GetObject(
 absl::StatusOr<rv1::DeleteObjectResponse> RecognitionClient::DeleteObject(
     const rv1::DeleteObjectRequest& request) const {
   return Call<rv1::DeleteObjectResponse>(&rv1::Recognition::Stub::DeleteObject, request);
+}
+
+absl::StatusOr<bool> RecognitionClient::Serving() const {
+  const auto health = grpc::health::v1::Health::NewStub(channel_);
+  grpc::ClientContext context;
+  context.set_deadline(absl::ToChronoTime(absl::Now() + options_.deadline));
+  grpc::health::v1::HealthCheckRequest request;  // service "": the server as a whole
+  grpc::health::v1::HealthCheckResponse response;
+  grpc::Status status = health->Check(&context, request, &response);
+  if (!status.ok()) return FromGrpc(status);
+  return response.status() == grpc::health::v1::HealthCheckResponse::SERVING;
 }
 
 }  // namespace client

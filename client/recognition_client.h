@@ -6,6 +6,8 @@
 #include <memory>
 #include <string>
 
+#include <grpcpp/channel.h>
+
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "recognition/v1/recognition.grpc.pb.h"
@@ -42,12 +44,17 @@ class RecognitionClient {
   absl::StatusOr<recognition::v1::DeleteObjectResponse> DeleteObject(
       const recognition::v1::DeleteObjectRequest& request) const;
 
+  // Asks the server's standard grpc.health.v1 service: true when it serves (its store is open),
+  // false while it starts or drains.
+  absl::StatusOr<bool> Serving() const;
+
  private:
   // Runs one unary call of the stub.
   template <typename Response, typename Request, typename Method>
   absl::StatusOr<Response> Call(Method method, const Request& request) const;
 
   const ClientOptions options_;
+  const std::shared_ptr<grpc::Channel> channel_;
   const std::unique_ptr<recognition::v1::Recognition::Stub> stub_;
 };
 

@@ -91,7 +91,7 @@ TEST_F(RecogCliTest, BadUsageExitsTwo) {
        {"", "frobnicate", "--bogus list", "--deadline abc list", "--deadline -1 list", "--server",
         "learn", "learn --width-m 0.1 x.png", "learn --name a x.png",
         "learn --name a --width-m wide x.png", "recognize", "recognize --pipeline fast x.png",
-        "get", "get 1 --name a", "delete", "delete 1 --version 0", "list extra"}) {
+        "get", "get 1 --name a", "delete", "delete 1 --version 0", "list extra", "health x"}) {
     const Outcome run = Recog(Server() + " " + args);
     EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
     EXPECT_FALSE(run.err.empty()) << args;
@@ -104,6 +104,15 @@ TEST_F(RecogCliTest, HelpExitsZero) {
   EXPECT_EQ(run.exit_code, 0);
   EXPECT_NE(run.out.find("usage: recog"), std::string::npos);
   EXPECT_EQ(Recog("--help").exit_code, 0);
+}
+
+TEST_F(RecogCliTest, HealthSaysServing) {
+  const Outcome text = Recog(Server() + " health");
+  EXPECT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_EQ(text.out, "SERVING\n");
+  const Outcome json = Recog(Server() + " --json health");
+  EXPECT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_EQ(ParseJson(json.out).fields().at("status").string_value(), "SERVING");
 }
 
 TEST_F(RecogCliTest, CallErrorsNameTheCodeAndExitOne) {

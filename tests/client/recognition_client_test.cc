@@ -77,11 +77,26 @@ TEST_F(RecognitionClientTest, ErrorsKeepCodeAndMessage) {
   EXPECT_EQ(client.LearnObject({}).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+TEST_F(RecognitionClientTest, ServingFollowsTheStore) {
+  absl::StatusOr<std::unique_ptr<TestServer>> starting =
+      TestServer::Start(testing_server::QuietOptions(), /*attach_store=*/false);
+  ASSERT_TRUE(starting.ok()) << starting.status();
+  const client::RecognitionClient client((*starting)->address());
+  absl::StatusOr<bool> before = client.Serving();
+  ASSERT_TRUE(before.ok()) << before.status();
+  EXPECT_FALSE(*before);
+  ASSERT_TRUE((*starting)->AttachStore().ok());
+  absl::StatusOr<bool> after = client.Serving();
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_TRUE(*after);
+}
+
 TEST_F(RecognitionClientTest, UnreachableServerIsUnavailable) {
   const int port = server_->server().port();
   server_.reset();
   const client::RecognitionClient client("127.0.0.1:" + std::to_string(port));
   EXPECT_EQ(client.ListObjects({}).status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(client.Serving().status().code(), absl::StatusCode::kUnavailable);
 }
 
 TEST_F(RecognitionClientTest, EveryCallHasTheConfiguredDeadline) {
