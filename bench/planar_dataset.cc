@@ -86,7 +86,7 @@ absl::StatusOr<Suite> LoadBoxSuite(const fs::path& dir, double threshold_px) {
   Suite suite;
   suite.name = "box";
   suite.threshold_px = threshold_px;
-  suite.models.push_back({"box", *std::move(model)});
+  suite.models.push_back({"box/box.png", *std::move(model)});
   suite.scenes.push_back({"box", "box_in_scene", *std::move(scene), {{0, *h}}});
   return suite;
 }

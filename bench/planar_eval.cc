@@ -5,6 +5,8 @@
 #include <limits>
 #include <set>
 
+#include <opencv2/imgproc.hpp>
+
 namespace bench {
 namespace {
 
@@ -27,6 +29,7 @@ void Tally::Add(const Tally& o) {
   corner_error_sum += o.corner_error_sum;
   absent_decisions += o.absent_decisions;
   false_positives += o.false_positives;
+  plausible_false_positives += o.plausible_false_positives;
   scenes_with_absent += o.scenes_with_absent;
   scenes_with_false_positive += o.scenes_with_false_positive;
   extra_instances += o.extra_instances;
@@ -35,11 +38,16 @@ void Tally::Add(const Tally& o) {
   stage_sum.features_ms += o.stage_sum.features_ms;
   stage_sum.match_ms += o.stage_sum.match_ms;
   stage_sum.verify_ms += o.stage_sum.verify_ms;
+  for (const auto& [name, n] : o.misses_by_model) misses_by_model[name] += n;
+  for (const auto& [name, n] : o.false_positives_by_model) false_positives_by_model[name] += n;
 }
 
 double Tally::recognition_rate() const { return Ratio(recognised, objects); }
 double Tally::false_positive_rate() const {
   return Ratio(false_positives, static_cast<double>(absent_decisions));
+}
+double Tally::plausible_false_positive_rate() const {
+  return Ratio(plausible_false_positives, static_cast<double>(absent_decisions));
 }
 double Tally::scene_false_positive_rate() const {
   return Ratio(scenes_with_false_positive, scenes_with_absent);
@@ -47,6 +55,19 @@ double Tally::scene_false_positive_rate() const {
 double Tally::mean_corner_error_px() const { return Ratio(corner_error_sum, recognised); }
 double Tally::ms_per_image() const { return Ratio(ms_sum, scenes); }
 double Tally::cpu_ms_per_image() const { return Ratio(cpu_ms_sum, scenes); }
+
+bool PlausibleOutline(const cv::Matx33d& h, cv::Size model) {
+  const double w = model.width - 1;
+  const double ht = model.height - 1;
+  std::vector<cv::Point2f> outline;
+  for (const cv::Point2d& c : {cv::Point2d(0, 0), cv::Point2d(w, 0), cv::Point2d(w, ht), cv::Point2d(0, ht)}) {
+    const cv::Vec3d q = h * cv::Vec3d(c.x, c.y, 1);
+    // A corner behind the camera (w <= 0) or at infinity is no outline.
+    if (!(q[2] > 0) || !std::isfinite(q[0] / q[2]) || !std::isfinite(q[1] / q[2])) return false;
+    outline.emplace_back(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
+  }
+  return cv::isContourConvex(outline) && cv::contourArea(outline) >= kMinOutlineArea;
+}
 
 double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv::Size model) {
   const double w = model.width - 1;
@@ -61,8 +82,8 @@ double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv
   return sum / 4;
 }
 
-Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms, double cpu_ms,
-                 const std::vector<cv::Size>& catalogue, double threshold_px) {
+Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& recognition, double ms,
+                 double cpu_ms) {
   Tally t;
   t.scenes = 1;
   t.ms_sum = ms;
@@ -78,23 +99,29 @@ Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms, 
       if (d.model != object.model) continue;
       ++instances;
       best = std::min(best, MeanCornerError(d.homography, object.homography,
-                                            catalogue.at(object.model)));
+                                            suite.models.at(object.model).gray.size()));
     }
-    if (instances == 0) continue;
-    t.extra_instances += instances - 1;
-    if (best < threshold_px) {
+    if (instances > 0) t.extra_instances += instances - 1;
+    if (best < suite.threshold_px) {
       ++t.recognised;
       t.corner_error_sum += best;
-    } else {
-      ++t.wrong_pose;
+      continue;
+    }
+    if (instances > 0) ++t.wrong_pose;
+    ++t.misses_by_model[suite.models[object.model].name];
+  }
+  std::set<int> reported_absent, plausible_absent;
+  for (const Detection& d : recognition.present) {
+    if (shown.contains(d.model)) continue;
+    reported_absent.insert(d.model);
+    if (PlausibleOutline(d.homography, suite.models.at(d.model).gray.size())) {
+      plausible_absent.insert(d.model);
     }
   }
-  std::set<int> reported_absent;
-  for (const Detection& d : recognition.present) {
-    if (!shown.contains(d.model)) reported_absent.insert(d.model);
-  }
-  t.absent_decisions = static_cast<long>(catalogue.size() - shown.size());
+  for (int m : reported_absent) ++t.false_positives_by_model[suite.models.at(m).name];
+  t.absent_decisions = static_cast<long>(suite.models.size() - shown.size());
   t.false_positives = static_cast<int>(reported_absent.size());
+  t.plausible_false_positives = static_cast<int>(plausible_absent.size());
   if (t.absent_decisions > 0) {
     t.scenes_with_absent = 1;
     t.scenes_with_false_positive = reported_absent.empty() ? 0 : 1;

@@ -8,6 +8,7 @@
 //   false-positive rate = false positives / (scene, absent catalogue object) decisions, so a
 //   no-object scene against a 20-object catalogue makes 20 decisions. The per-scene rate (scenes
 //   with any false positive / scenes with an absent object) is reported too.
+//   Also reported: the rate counting only false positives with a plausible outline (see Tally).
 // - mean corner error: mean distance of the model image's 4 corners mapped by the estimate and by
 //   the truth, scene pixels, averaged over recognised objects only.
 // - ms per image: wall clock of the recognition call (features + match + verify; learning excluded).
@@ -15,6 +16,8 @@
 #ifndef RECOGNITION_BENCH_PLANAR_EVAL_H_
 #define RECOGNITION_BENCH_PLANAR_EVAL_H_
 
+#include <map>
+#include <string>
 #include <vector>
 
 #include <opencv2/core/matx.hpp>
@@ -33,29 +36,42 @@ struct Tally {
   double corner_error_sum = 0;  // over recognised objects
   long absent_decisions = 0;    // (scene, catalogue object not shown) pairs
   int false_positives = 0;
+  // False positives whose outline is a convex quadrilateral of at least kMinOutlineArea: a naive
+  // inlier-count rule also "finds" homographies that collapse the model to a point, which no user
+  // would take for a detection; this count separates the two.
+  int plausible_false_positives = 0;
   int scenes_with_absent = 0;   // scenes where some catalogue object is not shown
   int scenes_with_false_positive = 0;
   int extra_instances = 0;      // present instances of a shown object beyond the best one
   double ms_sum = 0;
   double cpu_ms_sum = 0;  // process CPU time: on a shared machine it moves less than wall clock
   StageTimes stage_sum;
+  // By model name, for diagnosis: which objects are missed, which are imagined.
+  std::map<std::string, int> misses_by_model;
+  std::map<std::string, int> false_positives_by_model;
 
   void Add(const Tally& other);
 
   double recognition_rate() const;
   double false_positive_rate() const;
+  double plausible_false_positive_rate() const;
   double scene_false_positive_rate() const;
   double mean_corner_error_px() const;  // NaN when nothing was recognised
   double ms_per_image() const;
   double cpu_ms_per_image() const;
 };
 
+inline constexpr double kMinOutlineArea = 100;  // scene pixels^2
+
+// Whether `h` maps the model's corners to a convex quadrilateral of at least kMinOutlineArea.
+bool PlausibleOutline(const cv::Matx33d& h, cv::Size model);
+
 // Mean distance between the model's corners mapped by `estimate` and by `truth`.
 double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv::Size model);
 
-// Scores one pipeline's answer on one scene. `catalogue` gives every model's image size.
-Tally ScoreScene(const Scene& scene, const Recognition& recognition, double ms, double cpu_ms,
-                 const std::vector<cv::Size>& catalogue, double threshold_px);
+// Scores one pipeline's answer on one of `suite`'s scenes.
+Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& recognition, double ms,
+                 double cpu_ms);
 
 }  // namespace bench
 

@@ -27,20 +27,26 @@ void WriteTally(JsonWriter& json, const Tally& t) {
       .Key("mean_corner_error_px").Number(t.mean_corner_error_px())
       .Key("ms_per_image").Number(t.ms_per_image())
       .Key("cpu_ms_per_image").Number(t.cpu_ms_per_image())
+      .Key("plausible_false_positive_rate").Number(t.plausible_false_positive_rate())
       .Key("scene_false_positive_rate").Number(t.scene_false_positive_rate())
       .Key("scenes").Int(t.scenes)
       .Key("objects").Int(t.objects)
       .Key("recognised").Int(t.recognised)
       .Key("wrong_pose").Int(t.wrong_pose)
       .Key("false_positives").Int(t.false_positives)
+      .Key("plausible_false_positives").Int(t.plausible_false_positives)
       .Key("absent_decisions").Int(t.absent_decisions)
       .Key("extra_instances").Int(t.extra_instances)
       .Key("stage_ms_per_image").BeginObject()
       .Key("features").Number(Quotient(t.stage_sum.features_ms, t.scenes))
       .Key("match").Number(Quotient(t.stage_sum.match_ms, t.scenes))
       .Key("verify").Number(Quotient(t.stage_sum.verify_ms, t.scenes))
-      .EndObject()
       .EndObject();
+  json.Key("misses_by_model").BeginObject();
+  for (const auto& [name, n] : t.misses_by_model) json.Key(name).Int(n);
+  json.EndObject().Key("false_positives_by_model").BeginObject();
+  for (const auto& [name, n] : t.false_positives_by_model) json.Key(name).Int(n);
+  json.EndObject().EndObject();
 }
 
 }  // namespace
@@ -78,6 +84,9 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   row("recognition rate", [](const Tally& t) { return Percent(t.recognition_rate()); });
   row("false-positive rate", [](const Tally& t) {
     return absl::StrFormat("%.2f%%", 100 * t.false_positive_rate());
+  });
+  row("  with a plausible outline", [](const Tally& t) {
+    return absl::StrFormat("%.2f%%", 100 * t.plausible_false_positive_rate());
   });
   row("scenes with a false positive", [](const Tally& t) { return Percent(t.scene_false_positive_rate()); });
   row("wrong pose (present, > thr)", [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });

@@ -101,8 +101,6 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
       continue;
     }
     result.suites_run.push_back(suite->name);
-    std::vector<cv::Size> catalogue;
-    for (const ModelImage& m : suite->models) catalogue.push_back(m.gray.size());
     progress << absl::StrFormat("[planar] %s: learning %d models, %d scenes\n", suite->name,
                                 suite->models.size(), suite->scenes.size());
     for (const auto& p : pipelines) {
@@ -139,7 +137,7 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
                    << "\n";
           recognition = Recognition{};
         }
-        const Tally t = ScoreScene(scene, *recognition, ms, cpu_ms, catalogue, suite->threshold_px);
+        const Tally t = ScoreScene(*suite, scene, *recognition, ms, cpu_ms);
         current->by_pipeline[pipeline].Add(t);
         result.overall[pipeline].Add(t);
         status += absl::StrFormat("  %s %d/%d%s", pipeline, t.recognised, t.objects,

@@ -92,7 +92,7 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
 int main(int argc, char** argv) {
   std::vector<std::string_view> args(argv + 1, argv + argc);
   std::string command = "recog-bench";
-  for (std::string_view a : args) command += " " + std::string(a);
+  for (std::string_view a : args) command.append(" ").append(a);
   if (args.empty()) return Usage("missing suite");
   if (args[0] == "--help" || args[0] == "-h") {
     std::cout << kUsage;
