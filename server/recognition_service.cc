@@ -76,6 +76,17 @@ class CallStop {
   const grpc::ServerContext* context_;
 };
 
+// The CAD format as vision's model records it.
+std::string CadFormatName(rv1::MeshFormat format) {
+  switch (format) {
+    case rv1::MESH_FORMAT_PLY: return "ply";
+    case rv1::MESH_FORMAT_OBJ: return "obj";
+    case rv1::MESH_FORMAT_STL: return "stl";
+    case rv1::MESH_FORMAT_CAO: return "cao";
+    default: return "";
+  }
+}
+
 // Replaces a NOT_FOUND message with one naming what the caller asked for; other errors pass
 // through.
 absl::Status NamedNotFound(const absl::Status& status, absl::string_view what) {
@@ -333,13 +344,16 @@ absl::Status RecognitionService::Learn(grpc::ServerContext* context,
   absl::StatusOr<cv::Mat> gray =
       GrayFromProto(planar.image(), "planar.image", options_.max_image_pixels);
   if (!gray.ok()) return gray.status();
-  absl::StatusOr<vision::PlanarModel> model = vision::LearnPlanarModel(*gray, planar.width_m());
+  absl::StatusOr<vision::PlanarModel> model =
+      vision::LearnPlanarModel(*gray, planar.width_m(), vision::PlanarOptions{}, stop);
+  if (absl::IsCancelled(model.status())) return stop.Status();
   if (!model.ok()) return model.status();
   for (const rv1::Point2& p : planar.image_points()) model->image_points.push_back({p.x(), p.y()});
   for (const rv1::Point3& p : planar.cad_points()) {
     model->cad_points.push_back({p.x(), p.y(), p.z()});
   }
   model->cad_model = planar.cad_model().data();
+  model->cad_format = CadFormatName(planar.cad_model().format());
 
   store::NewModel stored;
   stored.method = std::string(vision::kPlanarModelMethod);
@@ -348,7 +362,7 @@ absl::Status RecognitionService::Learn(grpc::ServerContext* context,
   stored.summary = absl::StrFormat("features=%d image=%dx%d width_m=%g", model->features.size(),
                                    model->image_width, model->image_height, planar.width_m());
   stored.blob = vision::EncodePlanarModel(*model);
-  // Learning does not poll; do not store what the caller will never hear about.
+  // Do not store what the caller will never hear about.
   if (stop()) return stop.Status();
   absl::StatusOr<store::ModelRecord> record =
       request.object_id().empty() ? (*store)->CreateObject(name, kPlanarKind, stored)

@@ -56,6 +56,7 @@ std::string EncodePlanarModel(const PlanarModel& model) {
     w.Put(p.z);
   }
   w.PutBytes(model.cad_model);
+  w.PutBytes(model.cad_format);
   return std::move(w).Finish();
 }
 
@@ -112,7 +113,9 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
   model.cad_points.resize(points);
   for (Point3d& p : model.cad_points)
     if (!r.Get(&p.x) || !r.Get(&p.y) || !r.Get(&p.z)) return Malformed("truncated CAD points");
-  if (!r.GetBytes(&model.cad_model)) return Malformed("truncated CAD model");
+  if (!r.GetBytes(&model.cad_model) || !r.GetBytes(&model.cad_format)) {
+    return Malformed("truncated CAD model");
+  }
   if (r.remaining() != 0) return Malformed(absl::StrCat(r.remaining(), " trailing bytes"));
   return model;
 }

@@ -50,6 +50,7 @@ struct PlanarModel {
   std::vector<Point2d> image_points;
   std::vector<Point3d> cad_points;
   std::string cad_model;
+  std::string cad_format;  // "ply", "obj", "stl" or "cao"; empty when there is no CAD model
 };
 
 // Versioned little-endian binary encoding, documented in docs/model-formats.md.

@@ -129,7 +129,8 @@ PlanarOptions PaperOptions() {
 }
 
 absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m,
-                                             const PlanarOptions& options) {
+                                             const PlanarOptions& options,
+                                             const StopRequested& stop) {
   if (gray.empty() || gray.type() != CV_8UC1) {
     return absl::InvalidArgumentError("model image must be a non-empty 8-bit gray image");
   }
@@ -161,6 +162,9 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   std::vector<std::complex<float>> z(Basis().size());
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   for (const ScaleKeypoint& k : corners) {
+    if (model.features.size() % 128 == 127 && stop && stop()) {
+      return absl::CancelledError("learning was cancelled");
+    }
     PlanarFeature f;
     f.x = k.x;
     f.y = k.y;

@@ -45,9 +45,10 @@ using StopRequested = std::function<bool()>;
 
 // Learns a model from a frontal gray image of a planar object `width_m` metres wide.
 // INVALID_ARGUMENT if the image is empty or smaller than 32x32, width_m is not finite and > 0, or the
-// image has too little texture for at least `min_inliers` features.
+// image has too little texture for at least `min_inliers` features; CANCELLED if `stop` asks.
 absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m,
-                                             const PlanarOptions& options = {});
+                                             const PlanarOptions& options = {},
+                                             const StopRequested& stop = {});
 
 struct PlanarCatalogueEntry {
   std::string key;  // caller's identifier, returned in detections

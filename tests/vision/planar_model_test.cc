@@ -27,6 +27,7 @@ PlanarModel Sample() {
   m.image_points = {{0, 0}, {320, 0}, {320, 240}, {0, 240}};
   m.cad_points = {{0, 0, 0}, {0.21, 0, 0}, {0.21, 0.15, 0}, {0, 0.15, 0}};
   m.cad_model = "CAD bytes";
+  m.cad_format = "ply";
   return m;
 }
 
@@ -45,6 +46,7 @@ TEST(PlanarModelCodec, RoundTripIsExact) {
   EXPECT_EQ(decoded->image_points[2].x, 320);
   EXPECT_EQ(decoded->cad_points[1].x, 0.21);
   EXPECT_EQ(decoded->cad_model, "CAD bytes");
+  EXPECT_EQ(decoded->cad_format, "ply");
 }
 
 TEST(PlanarModelCodec, EveryTruncationIsAnErrorNotACrash) {

@@ -173,6 +173,11 @@ TEST(RecognizePlanar, CountsSeveralObjectsAndInstances) {
   EXPECT_EQ(PresentCount(*result, 1), 1);
 }
 
+TEST(LearnPlanarModel, StopsWhenAsked) {
+  const auto model = LearnPlanarModel(Texture(640, 480, 53), 0.2, {}, [] { return true; });
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kCancelled);
+}
+
 TEST(RecognizePlanar, StopsWhenAsked) {
   const auto catalogue = CatalogueOf({Texture(320, 240, 51)}, {});
   const auto result = RecognizePlanar(*catalogue, Texture(640, 480, 52), {}, [] { return true; });
