@@ -23,3 +23,11 @@ target_link_libraries(recog-bench PRIVATE recog_bench_planar opencv_core)
 add_executable(recog-microbench planar_microbench.cc)
 target_link_libraries(recog-microbench PRIVATE
   recog_bench_planar opencv_core opencv_imgproc opencv_imgcodecs opencv_features2d benchmark::benchmark)
+
+# recog-grpc-bench: what the gRPC service adds to Recognize, against the in-process call.
+add_executable(recog-grpc-bench grpc_overhead_bench.cc)
+target_compile_definitions(recog-grpc-bench PRIVATE
+  RECOG_OPENCV_DOC_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}")
+target_link_libraries(recog-grpc-bench PRIVATE
+  recognition_service recognition_client recognition_store recognition_vision
+  opencv_core opencv_imgproc opencv_imgcodecs benchmark::benchmark)
