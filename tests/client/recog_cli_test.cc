@@ -166,8 +166,8 @@ TEST_F(RecogCliTest, JsonListHasContractKeys) {
 }
 
 TEST_F(RecogCliTest, JsonRecognizeHasContractKeysAndAnnotates) {
-  RECOG_REQUIRE_FILE(model, testdata::Shared("2d/box/box.png"));
-  RECOG_REQUIRE_FILE(scene, testdata::Shared("2d/box/box_in_scene.png"));
+  RECOG_REQUIRE_FILE(model, testdata::OpencvDoc("box.png"));
+  RECOG_REQUIRE_FILE(scene, testdata::OpencvDoc("box_in_scene.png"));
   ASSERT_EQ(Recog(Server() + " learn --name box --width-m 0.12 " + model).exit_code, 0);
   const std::string annotated = (dir_ / "annotated.png").string();
   const Outcome run = Recog(Server() + " --json recognize --annotate " + annotated + " " + scene);

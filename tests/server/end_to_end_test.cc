@@ -87,8 +87,8 @@ class EndToEndTest : public ::testing::Test {
 
   // Recognises box_in_scene with `pipeline` and checks the box against the reference homography.
   void ExpectBoxFound(rv1::PlanarPipeline pipeline) {
-    RECOG_REQUIRE_FILE(model_path, testdata::Shared("2d/box/box.png"));
-    RECOG_REQUIRE_FILE(scene_path, testdata::Shared("2d/box/box_in_scene.png"));
+    RECOG_REQUIRE_FILE(model_path, testdata::OpencvDoc("box.png"));
+    RECOG_REQUIRE_FILE(scene_path, testdata::OpencvDoc("box_in_scene.png"));
     RECOG_REQUIRE_FILE(reference_path, testdata::Shared("2d/box/box_in_scene.H_ref.txt"));
     Homography reference;
     ASSERT_TRUE(ReadHomography(reference_path, reference)) << reference_path;
@@ -125,7 +125,7 @@ class EndToEndTest : public ::testing::Test {
 
   // Learns the box and recognises `scene`: nothing may be reported present.
   void ExpectNoBoxIn(const std::string& scene) {
-    RECOG_REQUIRE_FILE(model_path, testdata::Shared("2d/box/box.png"));
+    RECOG_REQUIRE_FILE(model_path, testdata::OpencvDoc("box.png"));
     ASSERT_FALSE(Learn("box", model_path, 0.12).id().empty());
     rv1::RecognizeResponse response;
     grpc::Status status = Recognize(scene, rv1::PLANAR_PIPELINE_DEFAULT, &response);
@@ -194,8 +194,8 @@ TEST_F(EndToEndTest, NoBoxInNoise) {
 
 // A second version is a new cache key: recognition runs against the latest version at once.
 TEST_F(EndToEndTest, RelearnedVersionIsUsed) {
-  RECOG_REQUIRE_FILE(model_path, testdata::Shared("2d/box/box.png"));
-  RECOG_REQUIRE_FILE(scene_path, testdata::Shared("2d/box/box_in_scene.png"));
+  RECOG_REQUIRE_FILE(model_path, testdata::OpencvDoc("box.png"));
+  RECOG_REQUIRE_FILE(scene_path, testdata::OpencvDoc("box_in_scene.png"));
   const rv1::ObjectRef box = Learn("box", model_path, 0.12);
   ASSERT_FALSE(box.id().empty());
   const std::string scene = testing_server::ReadFile(scene_path);

@@ -200,8 +200,8 @@ TEST(RecognizePlanar, EmptyCatalogueFindsNothing) {
 }
 
 TEST(RecognizePlanar, BoxInSceneMatchesReference) {
-  RECOG_REQUIRE_FILE(model_path, testdata::Shared("2d/box/box.png"));
-  RECOG_REQUIRE_FILE(scene_path, testdata::Shared("2d/box/box_in_scene.png"));
+  RECOG_REQUIRE_FILE(model_path, testdata::OpencvDoc("box.png"));
+  RECOG_REQUIRE_FILE(scene_path, testdata::OpencvDoc("box_in_scene.png"));
   RECOG_REQUIRE_FILE(reference_path, testdata::Shared("2d/box/box_in_scene.H_ref.txt"));
   const cv::Mat model = cv::imread(model_path, cv::IMREAD_GRAYSCALE);
   const cv::Mat scene = cv::imread(scene_path, cv::IMREAD_GRAYSCALE);
