@@ -1,6 +1,6 @@
 // recog-microbench: per-stage timings of our planar recogniser against SIFT on one 640x480 scene
 // (opencv-doc's box_in_scene.png upscaled 1.25x), one thread. Counters named x_sift_* are our time
-// divided by the matching SIFT time measured in the same process.
+// divided by SIFT's, both measured in the same iterations.
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -15,7 +15,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "bench/planar_dataset.h"
 #include "bench/sift_pipeline.h"
 #include "vision/planar_recognizer.h"
 
@@ -55,29 +54,16 @@ std::shared_ptr<const vision::PlanarCatalogue> Catalogue(const vision::PlanarOpt
       {{"box", std::make_shared<const vision::PlanarModel>(*std::move(model))}}, options.descriptor);
 }
 
-// Median of a few runs: a reference for the ratio counters that one slow run cannot skew.
-template <typename F>
-double MedianMs(F&& f) {
-  std::vector<double> ms;
-  for (int i = 0; i < 7; ++i) {
-    const auto start = Clock::now();
-    f();
-    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
-  }
-  std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
-  return ms[ms.size() / 2];
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-double SiftDetectComputeMs() {
-  static const double ms = [] {
-    cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
-    return MedianMs([&] {
-      std::vector<cv::KeyPoint> k;
-      cv::Mat d;
-      sift->detectAndCompute(Data().scene, cv::noArray(), k, d);
-    });
-  }();
-  return ms;
+// Returns the number of features.
+size_t SiftDetectCompute(const cv::Ptr<cv::SIFT>& sift) {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  sift->detectAndCompute(Data().scene, cv::noArray(), keypoints, descriptors);
+  return keypoints.size();
 }
 
 std::unique_ptr<bench::PlanarPipeline> SiftPeer() {
@@ -86,23 +72,10 @@ std::unique_ptr<bench::PlanarPipeline> SiftPeer() {
   return peer;
 }
 
-double SiftRecognizeMs() {
-  static const double ms = [] {
-    std::unique_ptr<bench::PlanarPipeline> peer = SiftPeer();
-    return MedianMs([&] { benchmark::DoNotOptimize(peer->Recognize(Data().scene)); });
-  }();
-  return ms;
-}
-
 void BM_SiftDetectCompute(benchmark::State& state) {
   cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
   size_t features = 0;
-  for (auto _ : state) {
-    std::vector<cv::KeyPoint> keypoints;
-    cv::Mat descriptors;
-    sift->detectAndCompute(Data().scene, cv::noArray(), keypoints, descriptors);
-    features = keypoints.size();
-  }
+  for (auto _ : state) features = SiftDetectCompute(sift);
   state.counters["features"] = static_cast<double>(features);
 }
 
@@ -112,44 +85,57 @@ void BM_SiftRecognize(benchmark::State& state) {
 }
 
 // Our feature stage alone, as RecognizePlanar times it: the API has no scene-feature entry point, so
-// the whole call runs and the iteration is charged only timings.features_ms.
+// the whole call runs and the iteration is charged only timings.features_ms. Each iteration also
+// runs SIFT detect+compute, outside the reported time, so the ratio compares runs made under the
+// same machine load.
 void OursFeatures(benchmark::State& state, const vision::PlanarOptions& options) {
   const auto catalogue = Catalogue(options);
-  double total_ms = 0;
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
+  double ours_ms = 0, sift_ms = 0;
   int features = 0;
   for (auto _ : state) {
-    absl::StatusOr<vision::PlanarRecognition> r = vision::RecognizePlanar(*catalogue, Data().scene, options);
+    absl::StatusOr<vision::PlanarRecognition> r =
+        vision::RecognizePlanar(*catalogue, Data().scene, options);
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
     }
     state.SetIterationTime(r->timings.features_ms / 1000);
-    total_ms += r->timings.features_ms;
+    ours_ms += r->timings.features_ms;
     features = r->scene_features;
+    const auto start = Clock::now();
+    SiftDetectCompute(sift);
+    sift_ms += MsSince(start);
   }
   state.counters["features"] = features;
-  state.counters["x_sift_detect_compute"] =
-      total_ms / static_cast<double>(state.iterations()) / SiftDetectComputeMs();
+  state.counters["x_sift_detect_compute"] = ours_ms / sift_ms;
 }
 
+// Whole recognition against the box catalogue, interleaved with the SIFT peer's whole recognition.
 void OursRecognize(benchmark::State& state, const vision::PlanarOptions& options) {
   const auto catalogue = Catalogue(options);
-  double total_ms = 0;
+  std::unique_ptr<bench::PlanarPipeline> peer = SiftPeer();
+  double ours_ms = 0, sift_ms = 0;
   bool found = false;
   for (auto _ : state) {
-    const auto start = Clock::now();
-    absl::StatusOr<vision::PlanarRecognition> r = vision::RecognizePlanar(*catalogue, Data().scene, options);
-    total_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    auto start = Clock::now();
+    absl::StatusOr<vision::PlanarRecognition> r =
+        vision::RecognizePlanar(*catalogue, Data().scene, options);
+    const double ms = MsSince(start);
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
     }
+    state.SetIterationTime(ms / 1000);
+    ours_ms += ms;
     found = std::any_of(r->detections.begin(), r->detections.end(),
                         [](const vision::PlanarDetection& d) { return d.present; });
+    start = Clock::now();
+    benchmark::DoNotOptimize(peer->Recognize(Data().scene));
+    sift_ms += MsSince(start);
   }
   state.counters["found"] = found;
-  state.counters["x_sift_recognize"] =
-      total_ms / static_cast<double>(state.iterations()) / SiftRecognizeMs();
+  state.counters["x_sift_recognize"] = ours_ms / sift_ms;
 }
 
 void BM_OursFeatures(benchmark::State& state) { OursFeatures(state, vision::PlanarOptions{}); }
@@ -160,9 +146,9 @@ void BM_PaperRecognize(benchmark::State& state) { OursRecognize(state, vision::P
 BENCHMARK(BM_SiftDetectCompute)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftRecognize)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
-BENCHMARK(BM_OursRecognize)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursRecognize)->Unit(benchmark::kMillisecond)->UseManualTime();
 BENCHMARK(BM_PaperFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
-BENCHMARK(BM_PaperRecognize)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PaperRecognize)->Unit(benchmark::kMillisecond)->UseManualTime();
 
 }  // namespace
 

@@ -31,13 +31,14 @@ constexpr std::array kGains = {0.5, 0.75, 1.5, 2.0};
 constexpr std::array kOcclusions = {0.10, 0.25, 0.40, 0.50};
 constexpr int kRotationStepDeg = 30;
 
-// Quick mode keeps the hardest value of each family plus an easy one, on a small catalogue.
+// Quick mode keeps the hardest value of each family (plus an easy scale), on a small catalogue.
+// Rotation 30 rather than 90: multiples of 90 degrees map the pixel grid onto itself.
 constexpr int kQuickModels = 6;
 constexpr int kQuickScenesPerCondition = 2;
 constexpr std::array kQuickScales = {0.5, 3.0};
 constexpr std::array kQuickGains = {2.0};
 constexpr std::array kQuickOcclusions = {0.50};
-constexpr std::array kQuickRotationsDeg = {90};
+constexpr std::array kQuickRotationsDeg = {30};
 
 constexpr int kMultiScenes = 20;
 constexpr int kNoObjectScenes = 40;

@@ -21,7 +21,9 @@ FAMILIES = [
     ("illumination_", "illumination gain", float),
     ("occlusion_", "object area occluded (%)", float),
 ]
-STYLE = {"ours": ("tab:blue", "o"), "paper": ("tab:orange", "s"), "sift": ("tab:green", "^")}
+# Ours is drawn last and the peer dashed, so coinciding lines stay visible.
+STYLE = {"ours": ("tab:blue", "o", "-"), "paper": ("tab:orange", "s", "-"), "sift": ("tab:green", "^", "--")}
+DRAW_ORDER = ["sift", "paper", "ours"]
 
 
 def family_points(conditions, prefix, parse):
@@ -56,11 +58,12 @@ def main(argv):
         ax.set_visible(False)
     for ax, ((prefix, label, _), points) in zip(flat, panels):
         xs = [p[0] for p in points]
-        for pipeline in pipelines:
-            color, marker = STYLE.get(pipeline, (None, "x"))
+        ordered = sorted(pipelines, key=lambda p: DRAW_ORDER.index(p) if p in DRAW_ORDER else -1)
+        for pipeline in ordered:
+            color, marker, line = STYLE.get(pipeline, (None, "x", ":"))
             ys = [100 * p[1][pipeline] if p[1].get(pipeline) is not None else float("nan")
                   for p in points]
-            ax.plot(xs, ys, marker=marker, color=color, label=pipeline)
+            ax.plot(xs, ys, marker=marker, color=color, linestyle=line, label=pipeline)
         if prefix == "scale_":
             ax.set_xscale("log")
             ax.set_xticks(xs)
