@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 
+#include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include "absl/status/status.h"
@@ -22,6 +23,11 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+
+// OpenCV's FLANN builds its randomised KD-trees from cv::theRNG(), a process-wide generator. Without
+// a reset before each catalogue is learned, a pipeline's index (and so its figures) would depend on
+// which suites and pipelines ran before it.
+constexpr uint64_t kLearnSeed = 0x1ea2;
 
 // "data/boat/" and "data/boat" are both "boat".
 std::string FolderName(const fs::path& dir) {
@@ -104,6 +110,7 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
     progress << absl::StrFormat("[planar] %s: learning %d models, %d scenes\n", suite->name,
                                 suite->models.size(), suite->scenes.size());
     for (const auto& p : pipelines) {
+      cv::theRNG() = cv::RNG(kLearnSeed);
       for (const std::string& failure : p->Learn(suite->models)) {
         result.notes.push_back(absl::StrCat(std::string(p->name()), " could not learn ", failure));
         progress << "[planar] " << result.notes.back() << "\n";
