@@ -24,6 +24,16 @@ class JsonWriter {
   JsonWriter& Bool(bool value);
   JsonWriter& Null();
 
+  // Key(key) followed by the value or container, for the common one-line member.
+  JsonWriter& BeginObject(std::string_view key) { return Key(key).BeginObject(); }
+  JsonWriter& BeginArray(std::string_view key) { return Key(key).BeginArray(); }
+  JsonWriter& NumberField(std::string_view key, double value) { return Key(key).Number(value); }
+  JsonWriter& IntField(std::string_view key, long long value) { return Key(key).Int(value); }
+  JsonWriter& StringField(std::string_view key, std::string_view value) {
+    return Key(key).String(value);
+  }
+  JsonWriter& BoolField(std::string_view key, bool value) { return Key(key).Bool(value); }
+
   // The document, indented two spaces per level.
   const std::string& str() const { return out_; }
 

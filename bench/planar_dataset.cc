@@ -48,7 +48,8 @@ std::optional<fs::path> FindImage(const fs::path& dir, int k) {
 
 absl::StatusOr<Suite> LoadOxfordSuite(const fs::path& dir, const std::string& name,
                                       double threshold_px) {
-  if (!fs::is_directory(dir)) return absl::NotFoundError(absl::StrCat("no directory ", dir.string()));
+  if (!fs::is_directory(dir))
+    return absl::NotFoundError(absl::StrCat("no directory ", dir.string()));
   const std::optional<fs::path> first = FindImage(dir, 1);
   if (!first) return absl::NotFoundError(absl::StrCat(dir.string(), ": no img1.*"));
   absl::StatusOr<cv::Mat> model = ReadGray(*first);

@@ -1,6 +1,6 @@
-// Evaluation data for planar recognition: catalogues of model images and scenes with the homographies
-// that place each model in them. Real sets come from ../shared/data/2d (Oxford layout, box); synthetic
-// ones from synthetic_scenes.h.
+// Evaluation data for planar recognition: catalogues of model images and scenes with the
+// homographies that place each model in them. Real sets come from ../shared/data/2d (Oxford layout,
+// box); synthetic ones from synthetic_scenes.h.
 #ifndef RECOGNITION_BENCH_PLANAR_DATASET_H_
 #define RECOGNITION_BENCH_PLANAR_DATASET_H_
 
@@ -27,9 +27,9 @@ struct PlacedObject {
 };
 
 struct Scene {
-  std::string condition;  // the named entry the scene is reported under
-  std::string name;       // unique within the suite, for logs
-  cv::Mat gray;           // CV_8UC1
+  std::string condition;              // the named entry the scene is reported under
+  std::string name;                   // unique within the suite, for logs
+  cv::Mat gray;                       // CV_8UC1
   std::vector<PlacedObject> objects;  // empty for a scene that shows no catalogue object
 };
 

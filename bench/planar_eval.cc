@@ -60,7 +60,8 @@ bool PlausibleOutline(const cv::Matx33d& h, cv::Size model) {
   const double w = model.width - 1;
   const double ht = model.height - 1;
   std::vector<cv::Point2f> outline;
-  for (const cv::Point2d& c : {cv::Point2d(0, 0), cv::Point2d(w, 0), cv::Point2d(w, ht), cv::Point2d(0, ht)}) {
+  for (const cv::Point2d& c :
+       {cv::Point2d(0, 0), cv::Point2d(w, 0), cv::Point2d(w, ht), cv::Point2d(0, ht)}) {
     const cv::Vec3d q = h * cv::Vec3d(c.x, c.y, 1);
     // A corner behind the camera (w <= 0) or at infinity is no outline.
     if (!(q[2] > 0) || !std::isfinite(q[0] / q[2]) || !std::isfinite(q[1] / q[2])) return false;

@@ -11,7 +11,8 @@
 //   Also reported: the rate counting only false positives with a plausible outline (see Tally).
 // - mean corner error: mean distance of the model image's 4 corners mapped by the estimate and by
 //   the truth, scene pixels, averaged over recognised objects only.
-// - ms per image: wall clock of the recognition call (features + match + verify; learning excluded).
+// - ms per image: wall clock of the recognition call (features + match + verify; learning
+// excluded).
 //   Its process CPU time is kept too.
 #ifndef RECOGNITION_BENCH_PLANAR_EVAL_H_
 #define RECOGNITION_BENCH_PLANAR_EVAL_H_
@@ -30,9 +31,9 @@ namespace bench {
 
 struct Tally {
   int scenes = 0;
-  int objects = 0;           // (scene, shown object) pairs
+  int objects = 0;  // (scene, shown object) pairs
   int recognised = 0;
-  int wrong_pose = 0;        // shown object reported present, but no instance within the threshold
+  int wrong_pose = 0;  // shown object reported present, but no instance within the threshold
   double corner_error_sum = 0;  // over recognised objects
   long absent_decisions = 0;    // (scene, catalogue object not shown) pairs
   int false_positives = 0;
@@ -40,9 +41,9 @@ struct Tally {
   // inlier-count rule also "finds" homographies that collapse the model to a point, which no user
   // would take for a detection; this count separates the two.
   int plausible_false_positives = 0;
-  int scenes_with_absent = 0;   // scenes where some catalogue object is not shown
+  int scenes_with_absent = 0;  // scenes where some catalogue object is not shown
   int scenes_with_false_positive = 0;
-  int extra_instances = 0;      // present instances of a shown object beyond the best one
+  int extra_instances = 0;  // present instances of a shown object beyond the best one
   double ms_sum = 0;
   double cpu_ms_sum = 0;  // process CPU time: on a shared machine it moves less than wall clock
   StageTimes stage_sum;

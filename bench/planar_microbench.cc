@@ -51,7 +51,8 @@ std::shared_ptr<const vision::PlanarCatalogue> Catalogue(const vision::PlanarOpt
     std::exit(1);
   }
   return vision::PlanarCatalogue::Build(
-      {{"box", std::make_shared<const vision::PlanarModel>(*std::move(model))}}, options.descriptor);
+      {{"box", std::make_shared<const vision::PlanarModel>(*std::move(model))}},
+      options.descriptor);
 }
 
 double MsSince(Clock::time_point start) {
@@ -84,8 +85,8 @@ void BM_SiftRecognize(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(peer->Recognize(Data().scene));
 }
 
-// Our feature stage alone, as RecognizePlanar times it: the API has no scene-feature entry point, so
-// the whole call runs and the iteration is charged only timings.features_ms. Each iteration also
+// Our feature stage alone, as RecognizePlanar times it: the API has no scene-feature entry point,
+// so the whole call runs and the iteration is charged only timings.features_ms. Each iteration also
 // runs SIFT detect+compute, outside the reported time, so the ratio compares runs made under the
 // same machine load.
 void OursFeatures(benchmark::State& state, const vision::PlanarOptions& options) {

@@ -38,8 +38,8 @@ class PlanarPipeline {
  public:
   virtual ~PlanarPipeline() = default;
   virtual std::string_view name() const = 0;
-  // Learns the catalogue (not timed). Returns one message per model it could not learn; such a model
-  // can never be found, so its scenes count as misses.
+  // Learns the catalogue (not timed). Returns one message per model it could not learn; such a
+  // model can never be found, so its scenes count as misses.
   virtual std::vector<std::string> Learn(const std::vector<ModelImage>& models) = 0;
   virtual absl::StatusOr<Recognition> Recognize(const cv::Mat& gray) = 0;
 };

@@ -12,7 +12,9 @@ namespace {
 
 constexpr const char* kPeer = "sift";
 
-std::string Percent(double v) { return std::isfinite(v) ? absl::StrFormat("%5.1f%%", 100 * v) : "    -"; }
+std::string Percent(double v) {
+  return std::isfinite(v) ? absl::StrFormat("%5.1f%%", 100 * v) : "    -";
+}
 std::string Fixed(double v, int width, int decimals) {
   return std::isfinite(v) ? absl::StrFormat("%*.*f", width, decimals, v)
                           : absl::StrFormat("%*s", width, "-");
@@ -22,39 +24,40 @@ double Quotient(double a, double b) { return b > 0 ? a / b : NAN; }
 
 void WriteTally(JsonWriter& json, const Tally& t) {
   json.BeginObject()
-      .Key("recognition_rate").Number(t.recognition_rate())
-      .Key("false_positive_rate").Number(t.false_positive_rate())
-      .Key("mean_corner_error_px").Number(t.mean_corner_error_px())
-      .Key("ms_per_image").Number(t.ms_per_image())
-      .Key("cpu_ms_per_image").Number(t.cpu_ms_per_image())
-      .Key("plausible_false_positive_rate").Number(t.plausible_false_positive_rate())
-      .Key("scene_false_positive_rate").Number(t.scene_false_positive_rate())
-      .Key("scenes").Int(t.scenes)
-      .Key("objects").Int(t.objects)
-      .Key("recognised").Int(t.recognised)
-      .Key("wrong_pose").Int(t.wrong_pose)
-      .Key("false_positives").Int(t.false_positives)
-      .Key("plausible_false_positives").Int(t.plausible_false_positives)
-      .Key("absent_decisions").Int(t.absent_decisions)
-      .Key("extra_instances").Int(t.extra_instances)
-      .Key("stage_ms_per_image").BeginObject()
-      .Key("features").Number(Quotient(t.stage_sum.features_ms, t.scenes))
-      .Key("match").Number(Quotient(t.stage_sum.match_ms, t.scenes))
-      .Key("verify").Number(Quotient(t.stage_sum.verify_ms, t.scenes))
+      .NumberField("recognition_rate", t.recognition_rate())
+      .NumberField("false_positive_rate", t.false_positive_rate())
+      .NumberField("mean_corner_error_px", t.mean_corner_error_px())
+      .NumberField("ms_per_image", t.ms_per_image())
+      .NumberField("cpu_ms_per_image", t.cpu_ms_per_image())
+      .NumberField("plausible_false_positive_rate", t.plausible_false_positive_rate())
+      .NumberField("scene_false_positive_rate", t.scene_false_positive_rate())
+      .IntField("scenes", t.scenes)
+      .IntField("objects", t.objects)
+      .IntField("recognised", t.recognised)
+      .IntField("wrong_pose", t.wrong_pose)
+      .IntField("false_positives", t.false_positives)
+      .IntField("plausible_false_positives", t.plausible_false_positives)
+      .IntField("absent_decisions", t.absent_decisions)
+      .IntField("extra_instances", t.extra_instances)
+      .BeginObject("stage_ms_per_image")
+      .NumberField("features", Quotient(t.stage_sum.features_ms, t.scenes))
+      .NumberField("match", Quotient(t.stage_sum.match_ms, t.scenes))
+      .NumberField("verify", Quotient(t.stage_sum.verify_ms, t.scenes))
       .EndObject();
-  json.Key("misses_by_model").BeginObject();
-  for (const auto& [name, n] : t.misses_by_model) json.Key(name).Int(n);
-  json.EndObject().Key("false_positives_by_model").BeginObject();
-  for (const auto& [name, n] : t.false_positives_by_model) json.Key(name).Int(n);
+  json.BeginObject("misses_by_model");
+  for (const auto& [name, n] : t.misses_by_model) json.IntField(name, n);
+  json.EndObject().BeginObject("false_positives_by_model");
+  for (const auto& [name, n] : t.false_positives_by_model) json.IntField(name, n);
   json.EndObject().EndObject();
 }
 
 }  // namespace
 
 void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
-  out << "Planar recognition: rate = recognised / shown objects, fp = false positives / absent-object "
-         "decisions,\nerr = mean corner error (px) over recognised objects, ms = wall clock per image, "
-         "one thread.\n\n";
+  out << "Planar recognition: rate = recognised / shown objects,\n"
+         "fp = false positives / absent-object decisions,\n"
+         "err = mean corner error (px) over recognised objects,\n"
+         "ms = wall clock per image, one thread.\n\n";
   std::string header = absl::StrFormat("%-20s %-13s %4s %4s", "condition", "suite", "imgs", "objs");
   for (const std::string& p : r.pipelines) {
     header += absl::StrFormat(" | %-6s %6s %7s %6s %7s", p, "rate", "fp", "err", "ms");
@@ -62,7 +65,8 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   out << header << "\n" << std::string(header.size(), '-') << "\n";
   for (const ConditionResult& c : r.conditions) {
     const Tally& any = c.by_pipeline.begin()->second;
-    std::string line = absl::StrFormat("%-20s %-13s %4d %4d", c.name, c.suite, any.scenes, any.objects);
+    std::string line =
+        absl::StrFormat("%-20s %-13s %4d %4d", c.name, c.suite, any.scenes, any.objects);
     for (const std::string& p : r.pipelines) {
       const Tally& t = c.by_pipeline.at(p);
       line += absl::StrFormat(" | %-6s %6s %7s %6s %7s", "", Percent(t.recognition_rate()),
@@ -82,20 +86,24 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
     out << "\n";
   };
   row("recognition rate", [](const Tally& t) { return Percent(t.recognition_rate()); });
-  row("false-positive rate", [](const Tally& t) {
-    return absl::StrFormat("%.2f%%", 100 * t.false_positive_rate());
-  });
+  row("false-positive rate",
+      [](const Tally& t) { return absl::StrFormat("%.2f%%", 100 * t.false_positive_rate()); });
   row("  with a plausible outline", [](const Tally& t) {
     return absl::StrFormat("%.2f%%", 100 * t.plausible_false_positive_rate());
   });
-  row("scenes with a false positive", [](const Tally& t) { return Percent(t.scene_false_positive_rate()); });
-  row("wrong pose (present, > thr)", [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });
+  row("scenes with a false positive",
+      [](const Tally& t) { return Percent(t.scene_false_positive_rate()); });
+  row("wrong pose (present, > thr)",
+      [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });
   row("mean corner error px", [](const Tally& t) { return Fixed(t.mean_corner_error_px(), 1, 2); });
   row("ms per image", [](const Tally& t) { return Fixed(t.ms_per_image(), 1, 1); });
   row("CPU ms per image", [](const Tally& t) { return Fixed(t.cpu_ms_per_image(), 1, 1); });
-  row("  features ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.features_ms, t.scenes), 1, 1); });
-  row("  match ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.match_ms, t.scenes), 1, 1); });
-  row("  verify ms", [](const Tally& t) { return Fixed(Quotient(t.stage_sum.verify_ms, t.scenes), 1, 1); });
+  row("  features ms",
+      [](const Tally& t) { return Fixed(Quotient(t.stage_sum.features_ms, t.scenes), 1, 1); });
+  row("  match ms",
+      [](const Tally& t) { return Fixed(Quotient(t.stage_sum.match_ms, t.scenes), 1, 1); });
+  row("  verify ms",
+      [](const Tally& t) { return Fixed(Quotient(t.stage_sum.verify_ms, t.scenes), 1, 1); });
   const Tally& peer = r.overall.at(kPeer);
   for (const std::string& p : r.pipelines) {
     if (p == kPeer) continue;
@@ -110,58 +118,61 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
 
 std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
   JsonWriter json;
-  json.BeginObject().Key("suite").String("planar");
+  json.BeginObject().StringField("suite", "planar");
 
-  json.Key("pipelines").BeginObject();
+  json.BeginObject("pipelines");
   for (const std::string& p : r.pipelines) WriteTally(json.Key(p), r.overall.at(p));
   json.EndObject();
 
-  json.Key("conditions").BeginObject();
+  json.BeginObject("conditions");
   for (const ConditionResult& c : r.conditions) {
-    json.Key(c.name).BeginObject();
-    for (const std::string& p : r.pipelines) json.Key(p).Number(c.by_pipeline.at(p).recognition_rate());
+    json.BeginObject(c.name);
+    for (const std::string& p : r.pipelines)
+      json.NumberField(p, c.by_pipeline.at(p).recognition_rate());
     json.EndObject();
   }
   json.EndObject();
 
   const Tally& peer = r.overall.at(kPeer);
-  json.Key("ratios").BeginObject();
+  json.BeginObject("ratios");
   for (const std::string& p : r.pipelines) {
     if (p == kPeer) continue;
     const Tally& t = r.overall.at(p);
-    json.Key(p + "_vs_" + kPeer).BeginObject()
-        .Key("recognition_rate").Number(Quotient(t.recognition_rate(), peer.recognition_rate()))
-        .Key("ms_per_image").Number(Quotient(t.ms_per_image(), peer.ms_per_image()))
-        .Key("cpu_ms_per_image").Number(Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()))
+    json.BeginObject(p + "_vs_" + kPeer)
+        .NumberField("recognition_rate", Quotient(t.recognition_rate(), peer.recognition_rate()))
+        .NumberField("ms_per_image", Quotient(t.ms_per_image(), peer.ms_per_image()))
+        .NumberField("cpu_ms_per_image", Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()))
         .EndObject();
   }
   json.EndObject();
 
-  json.Key("condition_details").BeginObject();
+  json.BeginObject("condition_details");
   for (const ConditionResult& c : r.conditions) {
-    json.Key(c.name).BeginObject().Key("suite").String(c.suite).Key("threshold_px").Number(c.threshold_px);
+    json.BeginObject(c.name)
+        .StringField("suite", c.suite)
+        .NumberField("threshold_px", c.threshold_px);
     for (const std::string& p : r.pipelines) WriteTally(json.Key(p), c.by_pipeline.at(p));
     json.EndObject();
   }
   json.EndObject();
 
   const SiftPeerOptions peer_options;
-  json.Key("run").BeginObject()
-      .Key("command").String(info.command)
-      .Key("quick").Bool(info.quick)
-      .Key("threads").Int(1)
-      .Key("synthetic_seed").Int(kSyntheticSeed)
-      .Key("suites").BeginArray();
+  json.BeginObject("run")
+      .StringField("command", info.command)
+      .BoolField("quick", info.quick)
+      .IntField("threads", 1)
+      .IntField("synthetic_seed", kSyntheticSeed)
+      .BeginArray("suites");
   for (const std::string& s : r.suites_run) json.String(s);
   json.EndArray()
-      .Key("peer").BeginObject()
-      .Key("ratio").Number(peer_options.ratio)
-      .Key("ransac_threshold_px").Number(peer_options.ransac_threshold_px)
-      .Key("min_inliers").Int(peer_options.min_inliers)
-      .Key("kd_trees").Int(peer_options.kd_trees)
-      .Key("checks").Int(peer_options.checks)
+      .BeginObject("peer")
+      .NumberField("ratio", peer_options.ratio)
+      .NumberField("ransac_threshold_px", peer_options.ransac_threshold_px)
+      .IntField("min_inliers", peer_options.min_inliers)
+      .IntField("kd_trees", peer_options.kd_trees)
+      .IntField("checks", peer_options.checks)
       .EndObject()
-      .Key("notes").BeginArray();
+      .BeginArray("notes");
   for (const std::string& n : r.notes) json.String(n);
   json.EndArray().EndObject();
 

@@ -24,9 +24,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// OpenCV's FLANN builds its randomised KD-trees from cv::theRNG(), a process-wide generator. Without
-// a reset before each catalogue is learned, a pipeline's index (and so its figures) would depend on
-// which suites and pipelines ran before it.
+// OpenCV's FLANN builds its randomised KD-trees from cv::theRNG(), a process-wide generator.
+// Without a reset before each catalogue is learned, a pipeline's index (and so its figures) would
+// depend on which suites and pipelines ran before it.
 constexpr uint64_t kLearnSeed = 0x1ea2;
 
 // "data/boat/" and "data/boat" are both "boat".
@@ -44,7 +44,8 @@ std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchO
   if (!options.datasets.empty()) {
     for (const fs::path& dir : options.datasets) {
       const std::string name = FolderName(dir);
-      loaders.emplace_back(name, [dir, name] { return LoadOxfordSuite(dir, name, kOxfordThresholdPx); });
+      loaders.emplace_back(name,
+                           [dir, name] { return LoadOxfordSuite(dir, name, kOxfordThresholdPx); });
     }
     return loaders;
   }
@@ -119,7 +120,8 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
 
     ConditionResult* current = nullptr;
     auto finish_condition = [&] {
-      if (current != nullptr) progress << "[planar] " << OneLine(*current, result.pipelines) << "\n";
+      if (current != nullptr)
+        progress << "[planar] " << OneLine(*current, result.pipelines) << "\n";
     };
     for (size_t i = 0; i < suite->scenes.size(); ++i) {
       const Scene& scene = suite->scenes[i];
@@ -147,8 +149,9 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
         const Tally t = ScoreScene(*suite, scene, *recognition, ms, cpu_ms);
         current->by_pipeline[pipeline].Add(t);
         result.overall[pipeline].Add(t);
-        status += absl::StrFormat("  %s %d/%d%s", pipeline, t.recognised, t.objects,
-                                  t.false_positives > 0 ? absl::StrCat(" fp", t.false_positives) : "");
+        status +=
+            absl::StrFormat("  %s %d/%d%s", pipeline, t.recognised, t.objects,
+                            t.false_positives > 0 ? absl::StrCat(" fp", t.false_positives) : "");
       }
       if (progress_is_tty) progress << "\r\033[K" << status << std::flush;
     }

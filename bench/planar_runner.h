@@ -40,7 +40,7 @@ struct PlanarBenchResult {
   std::vector<ConditionResult> conditions;  // in the order they ran
   std::map<std::string, Tally> overall;     // every scene of every suite
   std::vector<std::string> suites_run;
-  std::vector<std::string> notes;           // skipped data, models a pipeline could not learn
+  std::vector<std::string> notes;  // skipped data, models a pipeline could not learn
 };
 
 // Progress lines go to `progress` as scenes finish. Fails only if no suite could be loaded.

@@ -18,10 +18,10 @@ constexpr std::string_view kUsage =
     "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--shared-data DIR]\n"
     "                          [--opencv-data DIR] [--quick]\n"
     "\n"
-    "Runs our planar recogniser (default options), the paper's pipeline (PaperOptions) and the SIFT\n"
-    "peer (SIFT + FLANN KD-tree + ratio 0.75 + RANSAC, present iff >= 10 inliers) on the same images,\n"
-    "one thread each, and prints recognition rate, false-positive rate, mean corner error and ms per\n"
-    "image per condition and overall.\n"
+    "Runs our planar recogniser (default options), the paper's pipeline (PaperOptions)\n"
+    "and the SIFT peer (SIFT + FLANN KD-tree + ratio 0.75 + RANSAC, present iff >= 10\n"
+    "inliers) on the same images, one thread each, and prints recognition rate,\n"
+    "false-positive rate, mean corner error and ms per image per condition and overall.\n"
     "\n"
     "  --json FILE         also write the figures as JSON\n"
     "  --dataset DIR       run only this Oxford-layout folder (img1.*..imgN.*, H1toNp; 10 px);\n"
@@ -29,7 +29,7 @@ constexpr std::string_view kUsage =
     "  --shared-data DIR   holds 2d/box, 2d/oxford_boat, 2d/iguazu_noise\n"
     "                      (default $RECOG_SHARED_DATA, else ../shared/data)\n"
     "  --opencv-data DIR   opencv-doc sample pictures for the synthetic scenes\n"
-    "                      (default " RECOG_OPENCV_DOC_DATA_DIR ")\n"
+    "                      (default: opencv-doc examples/data, as found at build time)\n"
     "  --quick             a reduced set (box and a few synthetic scenes) for a smoke test\n";
 
 int Usage(std::string_view error) {
@@ -38,7 +38,8 @@ int Usage(std::string_view error) {
 }
 
 std::filesystem::path DefaultSharedData() {
-  if (const char* env = std::getenv("RECOG_SHARED_DATA"); env != nullptr && *env != '\0') return env;
+  if (const char* env = std::getenv("RECOG_SHARED_DATA"); env != nullptr && *env != '\0')
+    return env;
   return "../shared/data";
 }
 

@@ -13,7 +13,8 @@ namespace {
 constexpr uint64_t kFlannSeed = 0x5eed;
 
 double MsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
 }
 
 class SiftPipeline : public PlanarPipeline {

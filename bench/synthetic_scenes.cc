@@ -19,11 +19,11 @@ namespace {
 
 constexpr int kModelLongSide = 400;
 const cv::Size kSceneSize(640, 480);
-constexpr int kMargin = 8;            // pixels kept between an object and the canvas border
-constexpr double kBaseScale = 0.8;    // object scale when the condition varies something else
-constexpr double kClutterScale = 0.4; // "object small in busy background"
-constexpr double kMultiScale = 0.45;  // start scale of each object in a multi-object scene
-constexpr double kNoiseSigma = 2.0;   // gray levels: sensor noise, so no scene is noise-free
+constexpr int kMargin = 8;             // pixels kept between an object and the canvas border
+constexpr double kBaseScale = 0.8;     // object scale when the condition varies something else
+constexpr double kClutterScale = 0.4;  // "object small in busy background"
+constexpr double kMultiScale = 0.45;   // start scale of each object in a multi-object scene
+constexpr double kNoiseSigma = 2.0;    // gray levels: sensor noise, so no scene is noise-free
 constexpr double kThresholdPx = 5;
 
 constexpr std::array kScales = {0.33, 0.5, 0.75, 1.5, 2.0, 3.0};
@@ -154,8 +154,9 @@ cv::Rect2d Bounds(const cv::Matx33d& h, cv::Size model) {
 
 // The scene canvas: kSceneSize, or larger when the object would not fit (upscaling conditions).
 cv::Size CanvasFor(const cv::Rect2d& bounds) {
-  return {std::max(kSceneSize.width, static_cast<int>(std::ceil(bounds.width)) + 2 * kMargin + 1),
-          std::max(kSceneSize.height, static_cast<int>(std::ceil(bounds.height)) + 2 * kMargin + 1)};
+  return {
+      std::max(kSceneSize.width, static_cast<int>(std::ceil(bounds.width)) + 2 * kMargin + 1),
+      std::max(kSceneSize.height, static_cast<int>(std::ceil(bounds.height)) + 2 * kMargin + 1)};
 }
 
 // Translates `shape` to a random position that keeps the whole object inside the canvas.
@@ -256,8 +257,8 @@ class Generator {
       : options_(options), models_(std::move(models)), clutter_(std::move(clutter)) {}
 
   // One object alone: its shape (rotation and scale) is given, its position random.
-  Scene Single(const std::string& condition, int index, double scale, double degrees,
-               double gain, double occlusion, int cells_lo, int cells_hi) {
+  Scene Single(const std::string& condition, int index, double scale, double degrees, double gain,
+               double occlusion, int cells_lo, int cells_hi) {
     std::mt19937 rng = SceneRng(options_.seed, condition, index);
     const int m = index % static_cast<int>(models_.size());
     const cv::Mat& model = models_[m].gray;
@@ -334,21 +335,39 @@ std::string Trim(double v) { return absl::StrFormat("%g", v); }
 
 const std::vector<std::string>& CatalogueImageNames() {
   static const std::vector<std::string> names = {
-      "graf1.png",    "box.png",          "baboon.jpg",      "fruits.jpg",      "building.jpg",
-      "butterfly.jpg", "home.jpg",        "messi5.jpg",      "starry_night.jpg", "aero1.jpg",
-      "board.jpg",    "HappyFish.jpg",    "leuvenA.jpg",     "chicky_512.png",  "squirrel_cls.jpg",
-      "aloeL.jpg",    "rubberwhale1.png", "basketball1.png", "sudoku.png",      "ml.png"};
+      "graf1.png",        "box.png",         "baboon.jpg",       "fruits.jpg",
+      "building.jpg",     "butterfly.jpg",   "home.jpg",         "messi5.jpg",
+      "starry_night.jpg", "aero1.jpg",       "board.jpg",        "HappyFish.jpg",
+      "leuvenA.jpg",      "chicky_512.png",  "squirrel_cls.jpg", "aloeL.jpg",
+      "rubberwhale1.png", "basketball1.png", "sudoku.png",       "ml.png"};
   return names;
 }
 
 const std::vector<std::string>& ClutterImageNames() {
   static const std::vector<std::string> names = {
-      "pic2.png",        "pic4.png",        "pic5.png",          "digits.png",
-      "imageTextN.png",  "imageTextR.png",  "cards.png",         "ellipses.jpg",
-      "Blender_Suzanne1.jpg", "Blender_Suzanne2.jpg", "detect_blob.png", "licenseplate_motion.jpg",
-      "smarties.png",    "left01.jpg",      "left07.jpg",        "text_motion.jpg",
-      "ela_original.jpg", "stuff.jpg",      "orange.jpg",        "apple.jpg",
-      "pca_test1.jpg",   "notes.png"};
+      "pic2.png",
+      "pic4.png",
+      "pic5.png",
+      "digits.png",
+      "imageTextN.png",
+      "imageTextR.png",
+      "cards.png",
+      "ellipses.jpg",
+      "Blender_Suzanne1.jpg",
+      "Blender_Suzanne2.jpg",
+      "detect_blob.png",
+      "licenseplate_motion.jpg",
+      "smarties.png",
+      "left01.jpg",
+      "left07.jpg",
+      "text_motion.jpg",
+      "ela_original.jpg",
+      "stuff.jpg",
+      "orange.jpg",
+      "apple.jpg",
+      "pca_test1.jpg",
+      "notes.png",
+  };
   return names;
 }
 
@@ -385,9 +404,9 @@ absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options) {
     }
   };
 
-  const std::vector<double> scales = options.quick
-      ? std::vector<double>(kQuickScales.begin(), kQuickScales.end())
-      : std::vector<double>(kScales.begin(), kScales.end());
+  const std::vector<double> scales =
+      options.quick ? std::vector<double>(kQuickScales.begin(), kQuickScales.end())
+                    : std::vector<double>(kScales.begin(), kScales.end());
   for (double s : scales) singles("scale_" + Trim(s), s, 0, 1, 0, 2, 3);
 
   std::vector<int> rotations;
@@ -398,14 +417,14 @@ absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options) {
   }
   for (int d : rotations) singles(absl::StrCat("rotation_", d), kBaseScale, d, 1, 0, 2, 3);
 
-  const std::vector<double> gains = options.quick
-      ? std::vector<double>(kQuickGains.begin(), kQuickGains.end())
-      : std::vector<double>(kGains.begin(), kGains.end());
+  const std::vector<double> gains =
+      options.quick ? std::vector<double>(kQuickGains.begin(), kQuickGains.end())
+                    : std::vector<double>(kGains.begin(), kGains.end());
   for (double g : gains) singles("illumination_" + Trim(g), kBaseScale, 0, g, 0, 2, 3);
 
-  const std::vector<double> occlusions = options.quick
-      ? std::vector<double>(kQuickOcclusions.begin(), kQuickOcclusions.end())
-      : std::vector<double>(kOcclusions.begin(), kOcclusions.end());
+  const std::vector<double> occlusions =
+      options.quick ? std::vector<double>(kQuickOcclusions.begin(), kQuickOcclusions.end())
+                    : std::vector<double>(kOcclusions.begin(), kOcclusions.end());
   for (double o : occlusions) {
     singles(absl::StrCat("occlusion_", std::lround(100 * o)), kBaseScale, 0, 1, o, 2, 3);
   }

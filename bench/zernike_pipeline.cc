@@ -28,8 +28,8 @@ class ZernikePipeline : public PlanarPipeline {
         failures.push_back(absl::StrCat(models[i].name, ": ", model.status().ToString()));
         continue;
       }
-      entries.push_back({models[i].name,
-                         std::make_shared<const vision::PlanarModel>(*std::move(model))});
+      entries.push_back(
+          {models[i].name, std::make_shared<const vision::PlanarModel>(*std::move(model))});
       entry_model_.push_back(static_cast<int>(i));
     }
     catalogue_ = vision::PlanarCatalogue::Build(std::move(entries), options_.descriptor);
@@ -62,7 +62,8 @@ class ZernikePipeline : public PlanarPipeline {
 
 }  // namespace
 
-std::unique_ptr<PlanarPipeline> MakeZernikePipeline(std::string name, vision::PlanarOptions options) {
+std::unique_ptr<PlanarPipeline> MakeZernikePipeline(std::string name,
+                                                    vision::PlanarOptions options) {
   return std::make_unique<ZernikePipeline>(std::move(name), options);
 }
 

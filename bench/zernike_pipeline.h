@@ -11,7 +11,8 @@
 
 namespace bench {
 
-std::unique_ptr<PlanarPipeline> MakeZernikePipeline(std::string name, vision::PlanarOptions options);
+std::unique_ptr<PlanarPipeline> MakeZernikePipeline(std::string name,
+                                                    vision::PlanarOptions options);
 
 }  // namespace bench
 
