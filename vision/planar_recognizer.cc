@@ -27,6 +27,7 @@ constexpr double kStabilityOffset = 1.0;
 constexpr double kNoMatchProbability = 1e-3;
 constexpr int kFlannTrees = 4;
 constexpr int kFlannChecks = 64;
+constexpr uint64_t kFlannSeed = 0x2001;
 
 const ZernikeBasis& Basis() {
   static const ZernikeBasis basis(kMaxOrder, kDiskSamples);
@@ -227,8 +228,14 @@ std::shared_ptr<const PlanarCatalogue> PlanarCatalogue::Build(
         index.owner.emplace_back(e, f);
       }
     }
+    // FLANN draws its tree splits from the thread's cv::theRNG(): seed it so that one catalogue
+    // always gives the same index (and results), whatever the caller drew before; then put the
+    // caller's generator back.
+    const cv::RNG caller = cv::theRNG();
+    cv::theRNG() = cv::RNG(kFlannSeed);
     index.flann = std::make_unique<cv::flann::Index>(index.descriptors,
                                                      cv::flann::KDTreeIndexParams(kFlannTrees));
+    cv::theRNG() = caller;
   }
   catalogue->entries_ = std::move(entries);
   return catalogue;

@@ -192,6 +192,28 @@ TEST(RecognizePlanar, RejectsDescriptorMismatchAndEmptyScene) {
             absl::StatusCode::kInvalidArgument);
 }
 
+TEST(PlanarCatalogue, SameCatalogueSameResultWhateverTheCallersRandomState) {
+  const cv::Mat model = Texture(320, 240, 81);
+  const cv::Mat scene = Scene(model, Similarity(0.8, 40, 250, 50), 82);
+  auto learned = LearnPlanarModel(model, 0.2);
+  ASSERT_TRUE(learned.ok());
+  const auto shared = std::make_shared<const PlanarModel>(std::move(learned).value());
+  std::vector<PlanarRecognition> results;
+  for (uint64_t state : {1u, 999u}) {
+    cv::theRNG() = cv::RNG(state);
+    const auto catalogue = PlanarCatalogue::Build({{"m", shared}}, DescriptorKind::kPhase);
+    // Build leaves the caller's generator where it was.
+    EXPECT_EQ(cv::theRNG().state, cv::RNG(state).state);
+    auto r = RecognizePlanar(*catalogue, scene, {});
+    ASSERT_TRUE(r.ok());
+    results.push_back(std::move(r).value());
+  }
+  ASSERT_FALSE(results[0].detections.empty());
+  EXPECT_EQ(results[0].detections[0].inliers, results[1].detections[0].inliers);
+  EXPECT_EQ(results[0].detections[0].matches, results[1].detections[0].matches);
+  EXPECT_EQ(results[0].detections[0].homography, results[1].detections[0].homography);
+}
+
 TEST(RecognizePlanar, EmptyCatalogueFindsNothing) {
   const auto catalogue = PlanarCatalogue::Build({}, DescriptorKind::kPhase);
   const auto result = RecognizePlanar(*catalogue, Texture(640, 480, 71), {});
