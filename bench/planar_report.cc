@@ -78,11 +78,11 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
 
   out << "\nOverall (" << r.overall.begin()->second.scenes << " images)\n";
   out << absl::StrFormat("%-28s", "");
-  for (const std::string& p : r.pipelines) out << absl::StrFormat("%12s", p);
+  for (const std::string& p : r.pipelines) out << absl::StrFormat("%15s", p);
   out << "\n";
   auto row = [&](const char* label, auto value) {
     out << absl::StrFormat("%-28s", label);
-    for (const std::string& p : r.pipelines) out << absl::StrFormat("%12s", value(r.overall.at(p)));
+    for (const std::string& p : r.pipelines) out << absl::StrFormat("%15s", value(r.overall.at(p)));
     out << "\n";
   };
   row("recognition rate", [](const Tally& t) { return Percent(t.recognition_rate()); });

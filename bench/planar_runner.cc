@@ -71,10 +71,27 @@ double ProcessCpuMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
-std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines() {
+std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
   std::vector<std::unique_ptr<PlanarPipeline>> pipelines;
   pipelines.push_back(MakeZernikePipeline("ours", vision::PlanarOptions{}));
   pipelines.push_back(MakeZernikePipeline("paper", vision::PaperOptions()));
+  if (ablation) {
+    const auto ours_with = [](auto change) {
+      vision::PlanarOptions o;
+      change(o);
+      return o;
+    };
+    pipelines.push_back(MakeZernikePipeline(
+        "ours-lmeds", ours_with([](auto& o) { o.homography = vision::HomographyMethod::kLmeds; })));
+    pipelines.push_back(MakeZernikePipeline(
+        "ours-magsac", ours_with([](auto& o) { o.homography = vision::HomographyMethod::kMagsac; })));
+    pipelines.push_back(MakeZernikePipeline(
+        "ours-magnitude",
+        ours_with([](auto& o) { o.descriptor = vision::DescriptorKind::kMagnitude; })));
+    vision::PlanarOptions paper_ratio = vision::PaperOptions();
+    paper_ratio.ratio_test = vision::PlanarOptions{}.ratio_test;
+    pipelines.push_back(MakeZernikePipeline("paper-ratio", paper_ratio));
+  }
   pipelines.push_back(MakeSiftPipeline());
   return pipelines;
 }
@@ -97,7 +114,7 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
   cv::setNumThreads(1);
 
   PlanarBenchResult result;
-  std::vector<std::unique_ptr<PlanarPipeline>> pipelines = MakePipelines();
+  std::vector<std::unique_ptr<PlanarPipeline>> pipelines = MakePipelines(options.ablation);
   for (const auto& p : pipelines) result.pipelines.emplace_back(p->name());
 
   for (const auto& [suite_name, load] : SuiteLoaders(options)) {

@@ -1,4 +1,5 @@
 // recog-bench: evaluation suites of the recognition service. `recog-bench planar --help` for usage.
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -16,7 +17,7 @@ namespace {
 
 constexpr std::string_view kUsage =
     "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--shared-data DIR]\n"
-    "                          [--opencv-data DIR] [--quick]\n"
+    "                          [--opencv-data DIR] [--quick] [--ablation]\n"
     "\n"
     "Runs our planar recogniser (default options), the paper's pipeline (PaperOptions)\n"
     "and the SIFT peer (SIFT + FLANN KD-tree + ratio 0.75 + RANSAC, present iff >= 10\n"
@@ -30,7 +31,9 @@ constexpr std::string_view kUsage =
     "                      (default $RECOG_SHARED_DATA, else ../shared/data)\n"
     "  --opencv-data DIR   opencv-doc sample pictures for the synthetic scenes\n"
     "                      (default: opencv-doc examples/data, as found at build time)\n"
-    "  --quick             a reduced set (box and a few synthetic scenes) for a smoke test\n";
+    "  --quick             a reduced set (box and a few synthetic scenes) for a smoke test\n"
+    "  --ablation          also ours with LMedS, with MAGSAC, with Zernike magnitudes, and the\n"
+    "                      paper with our ratio test\n";
 
 int Usage(std::string_view error) {
   std::cerr << "recog-bench: " << error << "\n" << kUsage;
@@ -58,6 +61,8 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
       return 0;
     } else if (a == "--quick") {
       options.quick = true;
+    } else if (a == "--ablation") {
+      options.ablation = true;
     } else if (a == "--json" || a == "--dataset" || a == "--shared-data" || a == "--opencv-data") {
       const std::string_view* v = value();
       if (v == nullptr) return Usage(std::string(a) + " needs a value");
@@ -91,6 +96,11 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The server's heap settings (server/main.cc). Without them, whichever pipeline touches a new
+  // image size first pays the page faults of fresh buffers and the ones after it reuse its freed
+  // heap, which made the order of the pipelines show in their times.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   std::vector<std::string_view> args(argv + 1, argv + argc);
   std::string command = "recog-bench";
   for (std::string_view a : args) command.append(" ").append(a);

@@ -22,7 +22,7 @@ enum class HomographyMethod {
 };
 
 struct HomographyOptions {
-  HomographyMethod method = HomographyMethod::kMagsac;
+  HomographyMethod method = HomographyMethod::kRansac;
   double inlier_threshold_px = 4;  // scene pixels
   int max_iterations = 2000;
   double confidence = 0.999;

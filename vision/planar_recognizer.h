@@ -27,7 +27,7 @@ enum class DescriptorKind {
 // pipeline as published.
 struct PlanarOptions {
   DescriptorKind descriptor = DescriptorKind::kPhase;
-  HomographyMethod homography = HomographyMethod::kMagsac;
+  HomographyMethod homography = HomographyMethod::kRansac;
   int max_scene_features = 2000;   // strongest corners kept in a scene
   int max_model_features = 1000;   // strongest corners kept when learning
   float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables
