@@ -41,8 +41,8 @@ double MillisecondsSince(std::chrono::steady_clock::time_point start) {
 float Bilinear(const cv::Mat& img, double x, double y) {
   x = std::clamp(x, 0.0, img.cols - 1.0);
   y = std::clamp(y, 0.0, img.rows - 1.0);
-  const int x0 = std::min(static_cast<int>(x), img.cols - 2 < 0 ? 0 : img.cols - 2);
-  const int y0 = std::min(static_cast<int>(y), img.rows - 2 < 0 ? 0 : img.rows - 2);
+  const int x0 = std::min(static_cast<int>(x), std::max(0, img.cols - 2));
+  const int y0 = std::min(static_cast<int>(y), std::max(0, img.rows - 2));
   const int x1 = std::min(x0 + 1, img.cols - 1), y1 = std::min(y0 + 1, img.rows - 1);
   const double fx = x - x0, fy = y - y0;
   const float* r0 = img.ptr<float>(y0);
@@ -182,7 +182,10 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
       for (const auto& v : d)
         for (size_t i = 0; i < v.size(); ++i) mean[i] += v[i] / 5;
       float s = 0;
-      for (const auto& v : d) s += Distance(v, mean) * Distance(v, mean) / 5;
+      for (const auto& v : d) {
+        const float distance = Distance(v, mean);
+        s += distance * distance / 5;
+      }
       return std::sqrt(s);
     };
     sensitivity_magnitude.push_back(spread(mags));
