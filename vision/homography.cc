@@ -131,7 +131,9 @@ bool SampleSearch(std::span<const Point2d> model, std::span<const Point2d> scene
         // Standard adaptive stopping: enough samples that one was all-inlier with `confidence`.
         const double w4 = std::pow(static_cast<double>(inliers) / n, 4);
         if (w4 >= 1) break;
-        needed = static_cast<int>(std::ceil(std::log(1 - options.confidence) / std::log(1 - w4)));
+        // With few inliers among many matches the count exceeds any int: clamp before the cast.
+        const double samples = std::ceil(std::log(1 - options.confidence) / std::log1p(-w4));
+        needed = static_cast<int>(std::min<double>(samples, options.max_iterations));
       }
     }
   }

@@ -102,6 +102,22 @@ TEST(EstimateHomography, RansacFamilySurvivesSeventyPercentOutliersWhereLmedsCan
   if (lmeds.ok()) EXPECT_GT(MaxCornerError(lmeds->h), 2.0);
 }
 
+// Regression: with many matches and a poor first sample the adaptive sample count exceeded INT_MAX
+// and wrapped negative, ending the search after one sample (14 of 50 right fits at n = 1500).
+TEST(EstimateHomography, MsacKeepsSearchingWithThousandsOfMatches) {
+  HomographyOptions options;
+  options.method = HomographyMethod::kRansac;
+  int right = 0;
+  constexpr int kTrials = 20;
+  for (int seed = 0; seed < kTrials; ++seed) {
+    const Correspondences c = Make(2000, 0.7, 100 + seed);
+    options.seed = 0x5eed + seed;
+    const auto fit = EstimateHomography(c.model, c.scene, options);
+    if (fit.ok() && MaxCornerError(fit->h) < 2.0) ++right;
+  }
+  EXPECT_EQ(right, kTrials);
+}
+
 TEST(AreaRatio, AffineMapsAreConsistent) {
   const std::array<Point2d, 4> m{Point2d{0, 0}, Point2d{10, 0}, Point2d{3, 8}, Point2d{9, 9}};
   std::array<Point2d, 4> s;
