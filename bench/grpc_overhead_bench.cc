@@ -96,8 +96,10 @@ Fixture& Setup() {
     auto gray = vision::DecodeGray(model_png, kMaxPixels);
     auto model = vision::LearnPlanarModel(*gray, 0.12);
     f->catalogue = vision::PlanarCatalogue::Build(
-        {{"box", std::make_shared<const vision::PlanarModel>(std::move(model).value())}},
-        vision::DescriptorKind::kPhase);
+                       {{"box", std::make_shared<const vision::PlanarModel>(
+                                    std::move(model).value())}},
+                       vision::DescriptorKind::kPhase)
+                       .value();
     return f;
   }();
   return *fixture;

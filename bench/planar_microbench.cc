@@ -51,8 +51,9 @@ std::shared_ptr<const vision::PlanarCatalogue> Catalogue(const vision::PlanarOpt
     std::exit(1);
   }
   return vision::PlanarCatalogue::Build(
-      {{"box", std::make_shared<const vision::PlanarModel>(*std::move(model))}},
-      options.descriptor);
+             {{"box", std::make_shared<const vision::PlanarModel>(*std::move(model))}},
+             options.descriptor)
+      .value();
 }
 
 double MsSince(Clock::time_point start) {

@@ -32,7 +32,8 @@ class ZernikePipeline : public PlanarPipeline {
           {models[i].name, std::make_shared<const vision::PlanarModel>(*std::move(model))});
       entry_model_.push_back(static_cast<int>(i));
     }
-    catalogue_ = vision::PlanarCatalogue::Build(std::move(entries), options_.descriptor);
+    // Learned models always have the catalogue's descriptor length.
+    catalogue_ = vision::PlanarCatalogue::Build(std::move(entries), options_.descriptor).value();
     return failures;
   }
 

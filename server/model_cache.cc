@@ -32,10 +32,11 @@ absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> ModelCache::Catal
     if (*model != nullptr) models.push_back({e.object.id, *std::move(model)});
   }
   const bool complete = models.size() == entries.size();
-  std::shared_ptr<const vision::PlanarCatalogue> catalogue =
+  absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
       vision::PlanarCatalogue::Build(std::move(models), descriptor);
+  if (!catalogue.ok()) return catalogue.status();
   // An incomplete catalogue does not match its key.
-  if (complete) Insert(std::move(key), catalogue, bytes);
+  if (complete) Insert(std::move(key), *catalogue, bytes);
   return catalogue;
 }
 

@@ -1,5 +1,6 @@
 #include "vision/planar_model.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -9,8 +10,9 @@ namespace vision {
 namespace {
 
 constexpr std::string_view kMagic = "ZPLM";
-constexpr uint32_t kFormatVersion = 1;
-constexpr uint32_t kMaxDescriptorDims = 1024;
+// 2: coarse-octave feature positions on the octave grid's true origin (1 placed them off).
+constexpr uint32_t kFormatVersion = 2;
+constexpr uint32_t kFirstReadableVersion = 1;
 constexpr uint32_t kMaxImageSide = 1 << 16;
 
 absl::Status Malformed(std::string_view what) {
@@ -18,6 +20,16 @@ absl::Status Malformed(std::string_view what) {
 }
 
 bool Finite(float v) { return std::isfinite(v); }
+
+// Version 1 mapped octave pixel j to input (j + 0.5) 2^o - 0.5 instead of 2^o j. The octave is
+// recovered from the scale (2^o times an integration scale in [2, 2 * 2^(2/3)), the scale space's
+// defaults when version 1 was written).
+void MoveVersion1Position(PlanarFeature* f) {
+  const int octave = std::max(0, static_cast<int>(std::floor(std::log2(f->scale / 2.0) + 1e-4)));
+  const float shift = 0.5f * (std::ldexp(1.0f, octave) - 1);
+  f->x -= shift;
+  f->y -= shift;
+}
 
 }  // namespace
 
@@ -65,10 +77,10 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
   if (!r.Expect(kMagic)) return Malformed("not a planar model (bad magic)");
   uint32_t version = 0;
   if (!r.Get(&version)) return Malformed("truncated header");
-  if (version != kFormatVersion) {
+  if (version < kFirstReadableVersion || version > kFormatVersion) {
     return absl::InvalidArgumentError(
         absl::StrCat("planar model format version ", version, " is not supported (this build reads ",
-                     kFormatVersion, ")"));
+                     kFirstReadableVersion, " to ", kFormatVersion, ")"));
   }
   PlanarModel model;
   uint32_t width = 0, height = 0, magnitude_dims = 0, phase_dims = 0, count = 0;
@@ -80,8 +92,10 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
     return Malformed(absl::StrCat("image size ", width, "x", height));
   }
   if (!std::isfinite(model.width_m) || model.width_m <= 0) return Malformed("width_m");
-  if (magnitude_dims > kMaxDescriptorDims || phase_dims > kMaxDescriptorDims) {
-    return Malformed("descriptor size");
+  if (count > 0 && (magnitude_dims != kMagnitudeDescriptorSize || phase_dims != kPhaseDescriptorSize)) {
+    return Malformed(absl::StrCat("descriptor lengths ", magnitude_dims, " and ", phase_dims,
+                                  "; this build's planar models have ", kMagnitudeDescriptorSize,
+                                  " and ", kPhaseDescriptorSize));
   }
   const size_t feature_bytes = sizeof(float) * (5 + magnitude_dims + phase_dims);
   if (count > r.remaining() / feature_bytes) return Malformed("feature count exceeds the data");
@@ -99,6 +113,8 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
     for (float& v : f.phase_descriptor) ok = ok && r.Get(&v), finite = finite && Finite(v);
     if (!ok) return Malformed("truncated features");
     if (!finite) return Malformed("non-finite feature value");
+    if (f.scale <= 0) return Malformed("feature scale <= 0");
+    if (version == 1) MoveVersion1Position(&f);
   }
   uint32_t points = 0;
   if (!r.Get(&points) || points > r.remaining() / (2 * sizeof(double))) {

@@ -16,6 +16,11 @@ namespace vision {
 // The store's `method` for models encoded by EncodePlanarModel.
 inline constexpr std::string_view kPlanarModelMethod = "zernike-planar/1";
 
+// Descriptor lengths of every planar model feature (Zernike moments up to order 8, see zernike.h).
+// Models of other lengths are refused at decode: one catalogue index holds one length.
+inline constexpr int kMagnitudeDescriptorSize = 24;
+inline constexpr int kPhaseDescriptorSize = 43;
+
 struct Point2d {
   double x = 0;
   double y = 0;
@@ -57,7 +62,9 @@ struct PlanarModel {
 std::string EncodePlanarModel(const PlanarModel& model);
 
 // INVALID_ARGUMENT (never a crash) if `bytes` is not a complete, consistent encoding of a supported
-// version.
+// version, or its descriptors are not kMagnitudeDescriptorSize and kPhaseDescriptorSize long.
+// Version 1 placed coarse-octave features (2^o - 1) / 2 px off; they are moved to where version 2
+// puts them, so a model learned before the fix needs no relearning.
 absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes);
 
 }  // namespace vision

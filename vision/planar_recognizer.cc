@@ -28,6 +28,8 @@ constexpr double kNoMatchProbability = 1e-3;
 constexpr int kFlannTrees = 4;
 constexpr int kFlannChecks = 64;
 constexpr uint64_t kFlannSeed = 0x2001;
+static_assert(MagnitudeDescriptorSize(kMaxOrder) == kMagnitudeDescriptorSize);
+static_assert(PhaseDescriptorSize(kMaxOrder) == kPhaseDescriptorSize);
 
 const ZernikeBasis& Basis() {
   static const ZernikeBasis basis(kMaxOrder, kDiskSamples);
@@ -55,9 +57,8 @@ float Bilinear(const cv::Mat& img, double x, double y) {
 void DiskMoments(const ScaleSpace& space, const ScaleKeypoint& k, double dx, double dy,
                  std::span<std::complex<float>> out) {
   const cv::Mat& img = space.image(k.octave, k.level);
-  const double to_octave = std::ldexp(1.0, -k.octave);
-  const double cx = (k.x + 0.5) * to_octave - 0.5 + dx;
-  const double cy = (k.y + 0.5) * to_octave - 0.5 + dy;
+  const double cx = ScaleSpace::ToOctave(k.x, k.octave) + dx;
+  const double cy = ScaleSpace::ToOctave(k.y, k.octave) + dy;
   const double radius = kSupport * space.sigma(k.level);
   const double half = kDiskSamples / 2.0;
   std::array<float, kDiskSamples * kDiskSamples> patch;
@@ -78,6 +79,10 @@ float Distance(const std::vector<float>& a, const std::vector<float>& b) {
 
 const std::vector<float>& DescriptorOf(const PlanarFeature& f, DescriptorKind kind) {
   return kind == DescriptorKind::kPhase ? f.phase_descriptor : f.magnitude_descriptor;
+}
+
+int DescriptorSize(DescriptorKind kind) {
+  return kind == DescriptorKind::kPhase ? kPhaseDescriptorSize : kMagnitudeDescriptorSize;
 }
 
 float StabilityOf(const PlanarFeature& f, DescriptorKind kind) {
@@ -209,18 +214,25 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   return model;
 }
 
-std::shared_ptr<const PlanarCatalogue> PlanarCatalogue::Build(
+absl::StatusOr<std::shared_ptr<const PlanarCatalogue>> PlanarCatalogue::Build(
     std::vector<PlanarCatalogueEntry> entries, DescriptorKind descriptor) {
+  const int dims = DescriptorSize(descriptor);
+  int rows = 0;
+  for (const PlanarCatalogueEntry& e : entries) {
+    for (const PlanarFeature& f : e.model->features) {
+      if (static_cast<int>(DescriptorOf(f, descriptor).size()) != dims) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("model '", e.key, "' has descriptors of length ",
+                         DescriptorOf(f, descriptor).size(), "; the catalogue's are ", dims));
+      }
+    }
+    rows += static_cast<int>(e.model->features.size());
+  }
   std::shared_ptr<PlanarCatalogue> catalogue(new PlanarCatalogue());
   catalogue->descriptor_ = descriptor;
   catalogue->index_ = std::make_unique<Index>();
   Index& index = *catalogue->index_;
-  int rows = 0, dims = 0;
-  for (const PlanarCatalogueEntry& e : entries) {
-    rows += static_cast<int>(e.model->features.size());
-    if (!e.model->features.empty()) dims = static_cast<int>(DescriptorOf(e.model->features[0], descriptor).size());
-  }
-  if (rows > 0 && dims > 0) {
+  if (rows > 0) {
     index.descriptors.create(rows, dims, CV_32F);
     int row = 0;
     for (int e = 0; e < static_cast<int>(entries.size()); ++e) {
@@ -241,7 +253,7 @@ std::shared_ptr<const PlanarCatalogue> PlanarCatalogue::Build(
     cv::theRNG() = caller;
   }
   catalogue->entries_ = std::move(entries);
-  return catalogue;
+  return std::shared_ptr<const PlanarCatalogue>(std::move(catalogue));
 }
 
 PlanarCatalogue::~PlanarCatalogue() = default;
@@ -266,8 +278,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   const std::vector<ScaleKeypoint> corners = space.DetectCorners(options.max_scene_features, kSupport);
   if (stopped()) return cancelled();
   const PlanarCatalogue::Index& index = catalogue.index();
-  const int dims = index.descriptors.cols;
-  cv::Mat queries(static_cast<int>(corners.size()), std::max(dims, 1), CV_32F);
+  cv::Mat queries(static_cast<int>(corners.size()), DescriptorSize(options.descriptor), CV_32F);
   {
     std::vector<std::complex<float>> z(Basis().size());
     std::vector<float> d;
@@ -278,7 +289,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       } else {
         MagnitudeDescriptor(z, Basis(), &d);
       }
-      if (static_cast<int>(d.size()) == dims) std::copy(d.begin(), d.end(), queries.ptr<float>(i));
+      std::copy(d.begin(), d.end(), queries.ptr<float>(i));  // d has the catalogue's length
       if (i % 256 == 255 && stopped()) return cancelled();
     }
   }

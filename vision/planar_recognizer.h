@@ -59,9 +59,10 @@ struct PlanarCatalogueEntry {
 // per catalogue state and share it between threads.
 class PlanarCatalogue {
  public:
-  // Indexes the descriptors `descriptor` selects.
-  static std::shared_ptr<const PlanarCatalogue> Build(std::vector<PlanarCatalogueEntry> entries,
-                                                      DescriptorKind descriptor);
+  // Indexes the descriptors `descriptor` selects. INVALID_ARGUMENT, naming the entry, if a model's
+  // descriptors are not that kind's length (kPhaseDescriptorSize or kMagnitudeDescriptorSize).
+  static absl::StatusOr<std::shared_ptr<const PlanarCatalogue>> Build(
+      std::vector<PlanarCatalogueEntry> entries, DescriptorKind descriptor);
   ~PlanarCatalogue();
 
   const std::vector<PlanarCatalogueEntry>& entries() const { return entries_; }

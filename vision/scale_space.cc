@@ -49,6 +49,14 @@ ScaleSpace::ScaleSpace(const cv::Mat& gray, const ScaleSpaceOptions& options)
   }
 }
 
+double ScaleSpace::ToInput(double octave_coordinate, int octave) {
+  return std::ldexp(octave_coordinate, octave);
+}
+
+double ScaleSpace::ToOctave(double input_coordinate, int octave) {
+  return std::ldexp(input_coordinate, -octave);
+}
+
 double ScaleSpace::sigma(int level) const {
   return options_.first_sigma * std::pow(2.0, static_cast<double>(level) / options_.levels_per_octave);
 }
@@ -70,7 +78,6 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
   };
   cv::Mat dx, dy, xx, yy, xy, response;  // reused across levels: fresh buffers cost page faults
   for (int o = 0; o < octaves(); ++o) {
-    const double to_input = std::pow(2.0, o);
     for (int l = 0; l < options_.levels_per_octave; ++l) {
       const cv::Mat& ld = image(o, l);
       const double integration = sigma(l);
@@ -118,9 +125,9 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
           const float ox = dxx < 0 ? std::clamp(0.5f * (row[x - 1] - row[x + 1]) / dxx, -0.5f, 0.5f) : 0;
           const float oy = dyy < 0 ? std::clamp(0.5f * (up[x] - down[x]) / dyy, -0.5f, 0.5f) : 0;
           ScaleKeypoint c;
-          c.x = static_cast<float>((x + ox + 0.5) * to_input - 0.5);
-          c.y = static_cast<float>((y + oy + 0.5) * to_input - 0.5);
-          c.sigma = static_cast<float>(integration * to_input);
+          c.x = static_cast<float>(ToInput(x + ox, o));
+          c.y = static_cast<float>(ToInput(y + oy, o));
+          c.sigma = static_cast<float>(ToInput(integration, o));
           c.response = v;
           c.octave = o;
           c.level = l;

@@ -36,6 +36,10 @@ class ScaleSpace {
   int octaves() const { return static_cast<int>(levels_.size()); }
   // The octave's image smoothed at the level's derivation scale, CV_32F in [0, 1].
   const cv::Mat& image(int octave, int level) const { return levels_[octave][level + 1]; }
+  // Octave `octave`'s pixel j is input pixel 2^octave * j: each octave keeps every second pixel of
+  // the one below (cv::resize with INTER_NEAREST keeps pixel 2j), so the grids share their origin.
+  static double ToInput(double octave_coordinate, int octave);
+  static double ToOctave(double input_coordinate, int octave);
   // Integration scale of `level` in octave pixels.
   double sigma(int level) const;
   // Derivation scale of `level` in octave pixels: the blur of image(octave, level).

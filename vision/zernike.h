@@ -17,6 +17,21 @@ struct ZernikeIndex {
   int m = 0;
 };
 
+// Number of (n, m) moments up to `max_order`: for each n, the m in n%2, n%2 + 2, ..., n.
+constexpr int ZernikeMomentCount(int max_order) {
+  int count = 0;
+  for (int n = 0; n <= max_order; ++n) count += n / 2 + 1;
+  return count;
+}
+
+// Lengths of the two descriptors below at `max_order`: magnitudes leave out Z00; phase-normalised
+// moments keep both parts of each complex moment except for the real m = 0 ones and Z11.
+constexpr int MagnitudeDescriptorSize(int max_order) { return ZernikeMomentCount(max_order) - 1; }
+constexpr int PhaseDescriptorSize(int max_order) {
+  const int m_zero = max_order / 2;  // n = 2, 4, ..., max_order
+  return 2 * MagnitudeDescriptorSize(max_order) - m_zero - 1;
+}
+
 // The basis of one disk sampling, precomputed once and shared (read-only) between threads.
 class ZernikeBasis {
  public:

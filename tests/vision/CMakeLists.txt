@@ -1,4 +1,5 @@
 recog_add_test(zernike_test zernike_test.cc LIBS recognition_vision opencv_imgproc)
+recog_add_test(scale_space_test scale_space_test.cc LIBS recognition_vision opencv_imgcodecs)
 recog_add_test(homography_test homography_test.cc LIBS recognition_vision)
 recog_add_test(planar_model_test planar_model_test.cc LIBS recognition_vision)
 recog_add_test(image_io_test image_io_test.cc LIBS recognition_vision opencv_imgcodecs)

@@ -18,9 +18,11 @@ PlanarModel Sample() {
     f.x = 10.5f * i;
     f.y = 20.25f;
     f.scale = 2.0f + i;
-    f.magnitude_descriptor = {0.1f * i, 0.2f, 0.3f};
+    f.magnitude_descriptor.assign(kMagnitudeDescriptorSize, 0.2f);
+    f.magnitude_descriptor[0] = 0.1f * i;
     f.magnitude_stability = 0.5f;
-    f.phase_descriptor = {1, 0, -1, 0.5f};
+    f.phase_descriptor.assign(kPhaseDescriptorSize, -0.5f);
+    f.phase_descriptor[1] = static_cast<float>(i);
     f.phase_stability = 0.75f;
     m.features.push_back(f);
   }
@@ -62,10 +64,10 @@ TEST(PlanarModelCodec, RejectsForeignAndFutureData) {
   std::string bytes = EncodePlanarModel(Sample());
   EXPECT_FALSE(DecodePlanarModel("PNG\x0d\x0a not a model").ok());
   std::string future = bytes;
-  future[4] = 2;  // format version
+  future[4] = 3;  // format version
   const auto decoded = DecodePlanarModel(future);
   EXPECT_FALSE(decoded.ok());
-  EXPECT_NE(decoded.status().message().find("version 2"), std::string::npos);
+  EXPECT_NE(decoded.status().message().find("version 3"), std::string::npos);
   EXPECT_FALSE(DecodePlanarModel(bytes + "x").ok());
 }
 
@@ -79,6 +81,43 @@ TEST(PlanarModelCodec, RejectsNonFiniteValuesAndAbsurdCounts) {
   bytes[33] = '\xff';
   bytes[34] = '\xff';
   EXPECT_FALSE(DecodePlanarModel(bytes).ok());
+}
+
+// Regression: descriptor lengths were never checked, so a model of another length (a future codec,
+// a damaged blob) truncated rows or left floats uninitialised in the shared index.
+TEST(PlanarModelCodec, RejectsDescriptorsOfAnotherLength) {
+  for (int change : {-1, 1}) {
+    PlanarModel m = Sample();
+    for (PlanarFeature& f : m.features) f.phase_descriptor.resize(kPhaseDescriptorSize + change);
+    const auto decoded = DecodePlanarModel(EncodePlanarModel(m));
+    ASSERT_FALSE(decoded.ok());
+    EXPECT_EQ(decoded.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(decoded.status().message().find("descriptor lengths"), std::string::npos);
+  }
+  PlanarModel m = Sample();
+  for (PlanarFeature& f : m.features) f.magnitude_descriptor.resize(kMagnitudeDescriptorSize + 1);
+  EXPECT_FALSE(DecodePlanarModel(EncodePlanarModel(m)).ok());
+}
+
+// Version 1 put octave-o features (2^o - 1) / 2 px right of and below where the octave grid puts
+// them; decoding moves them back (the octave follows from the scale: 2^o times [2, 3.17)).
+TEST(PlanarModelCodec, ReadsVersionOneAndMovesCoarseOctaveFeatures) {
+  PlanarModel m = Sample();
+  m.features[0].scale = 2.5f;   // octave 0: no shift
+  m.features[1].scale = 5.0f;   // octave 1: 0.5 px
+  m.features[2].scale = 20.0f;  // octave 3: 3.5 px
+  std::string bytes = EncodePlanarModel(m);
+  bytes[4] = 1;  // format version
+  const auto decoded = DecodePlanarModel(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_FLOAT_EQ(decoded->features[0].x, m.features[0].x);
+  EXPECT_FLOAT_EQ(decoded->features[1].x, m.features[1].x - 0.5f);
+  EXPECT_FLOAT_EQ(decoded->features[1].y, m.features[1].y - 0.5f);
+  EXPECT_FLOAT_EQ(decoded->features[2].x, m.features[2].x - 3.5f);
+  // The current version is read as written.
+  const auto current = DecodePlanarModel(EncodePlanarModel(m));
+  ASSERT_TRUE(current.ok());
+  EXPECT_FLOAT_EQ(current->features[2].x, m.features[2].x);
 }
 
 }  // namespace

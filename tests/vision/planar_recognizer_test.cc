@@ -69,7 +69,7 @@ std::shared_ptr<const PlanarCatalogue> CatalogueOf(const std::vector<cv::Mat>& m
     entries.push_back({"object" + std::to_string(i),
                        std::make_shared<const PlanarModel>(std::move(learned).value())});
   }
-  return PlanarCatalogue::Build(std::move(entries), options.descriptor);
+  return PlanarCatalogue::Build(std::move(entries), options.descriptor).value();
 }
 
 int PresentCount(const PlanarRecognition& r, int entry) {
@@ -201,7 +201,7 @@ TEST(PlanarCatalogue, SameCatalogueSameResultWhateverTheCallersRandomState) {
   std::vector<PlanarRecognition> results;
   for (uint64_t state : {1u, 999u}) {
     cv::theRNG() = cv::RNG(state);
-    const auto catalogue = PlanarCatalogue::Build({{"m", shared}}, DescriptorKind::kPhase);
+    const auto catalogue = PlanarCatalogue::Build({{"m", shared}}, DescriptorKind::kPhase).value();
     // Build leaves the caller's generator where it was.
     EXPECT_EQ(cv::theRNG().state, cv::RNG(state).state);
     auto r = RecognizePlanar(*catalogue, scene, {});
@@ -214,8 +214,27 @@ TEST(PlanarCatalogue, SameCatalogueSameResultWhateverTheCallersRandomState) {
   EXPECT_EQ(results[0].detections[0].homography, results[1].detections[0].homography);
 }
 
+// Regression: a catalogue mixing descriptor lengths indexed truncated or uninitialised rows.
+TEST(PlanarCatalogue, RefusesAModelOfAnotherDescriptorLength) {
+  auto learned = LearnPlanarModel(Texture(320, 240, 91), 0.2);
+  ASSERT_TRUE(learned.ok());
+  PlanarModel shorter = *learned;
+  for (PlanarFeature& f : shorter.features) f.phase_descriptor.pop_back();
+  const auto catalogue = PlanarCatalogue::Build(
+      {{"good", std::make_shared<const PlanarModel>(*learned)},
+       {"short", std::make_shared<const PlanarModel>(std::move(shorter))}},
+      DescriptorKind::kPhase);
+  ASSERT_FALSE(catalogue.ok());
+  EXPECT_EQ(catalogue.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(catalogue.status().message().find("'short'"), std::string::npos);
+  // The magnitude index does not read phase descriptors: the same models build.
+  EXPECT_TRUE(PlanarCatalogue::Build({{"good", std::make_shared<const PlanarModel>(*learned)}},
+                                     DescriptorKind::kMagnitude)
+                  .ok());
+}
+
 TEST(RecognizePlanar, EmptyCatalogueFindsNothing) {
-  const auto catalogue = PlanarCatalogue::Build({}, DescriptorKind::kPhase);
+  const auto catalogue = PlanarCatalogue::Build({}, DescriptorKind::kPhase).value();
   const auto result = RecognizePlanar(*catalogue, Texture(640, 480, 71), {});
   ASSERT_TRUE(result.ok());
   EXPECT_TRUE(result->detections.empty());

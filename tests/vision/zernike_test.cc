@@ -57,6 +57,19 @@ TEST(ZernikeBasis, IndexListsEveryOrderAndRepetition) {
   EXPECT_EQ(basis.index()[8].m, 4);
 }
 
+TEST(ZernikeDescriptors, SizesMatchWhatTheDescriptorsProduce) {
+  for (int order : {1, 2, 5, 8}) {
+    const ZernikeBasis basis(order, 16);
+    EXPECT_EQ(basis.size(), ZernikeMomentCount(order));
+    std::vector<std::complex<float>> z(basis.size(), {0.3f, 0.4f});
+    std::vector<float> magnitude, phase;
+    MagnitudeDescriptor(z, basis, &magnitude);
+    PhaseDescriptor(z, basis, &phase);
+    EXPECT_EQ(static_cast<int>(magnitude.size()), MagnitudeDescriptorSize(order)) << order;
+    EXPECT_EQ(static_cast<int>(phase.size()), PhaseDescriptorSize(order)) << order;
+  }
+}
+
 TEST(ZernikeBasis, ConstantPatchHasOnlyZ00) {
   const ZernikeBasis basis(8, kDiameter);
   const auto z = Moments(basis, Sample([](double, double) { return 1.0; }));
@@ -77,7 +90,9 @@ TEST(ZernikeBasis, BasisFunctionProjectsOntoItself) {
   EXPECT_NEAR(z[k42].real(), 0.5, 0.02);
   EXPECT_NEAR(z[k42].imag(), 0.0, 0.02);
   for (int k = 0; k < basis.size(); ++k) {
-    if (k != k42) EXPECT_NEAR(std::abs(z[k]), 0.0, 0.03) << "k=" << k;
+    if (k != k42) {
+      EXPECT_NEAR(std::abs(z[k]), 0.0, 0.03) << "k=" << k;
+    }
   }
 }
 
