@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <iterator>
+#include <limits>
 #include <numbers>
 #include <numeric>
 
@@ -27,6 +29,12 @@ constexpr double kStabilityOffset = 1.0;
 constexpr double kNoMatchProbability = 1e-3;
 constexpr int kFlannTrees = 4;
 constexpr int kFlannChecks = 64;
+// Neighbours searched per scene feature: the nearest, its copies in other models, and the first
+// that is no copy (Lowe's competitor). A neighbour is a copy of the nearest when the two model
+// features are nearer each other than this fraction of the query's distance to the nearest: the
+// query cannot tell them apart.
+constexpr int kNeighbours = 6;
+constexpr double kCopyDistance = 0.5;
 constexpr uint64_t kFlannSeed = 0x2001;
 static_assert(MagnitudeDescriptorSize(kMaxOrder) == kMagnitudeDescriptorSize);
 static_assert(PhaseDescriptorSize(kMaxOrder) == kPhaseDescriptorSize);
@@ -69,6 +77,10 @@ void DiskMoments(const ScaleSpace& space, const ScaleKeypoint& k, double dx, dou
     }
   }
   Basis().Compute(patch, out);
+}
+
+double RowDistance(const cv::Mat& rows, int a, int b) {
+  return cv::norm(rows.row(a), rows.row(b), cv::NORM_L2);
 }
 
 float Distance(const std::vector<float>& a, const std::vector<float>& b) {
@@ -304,7 +316,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   std::vector<double> log_likelihood(entries, 0);
   if (index.flann && !corners.empty()) {
     const bool ratio = options.ratio_test < 1.0f;
-    const int k = std::min(2, index.descriptors.rows);
+    const int k = std::min(kNeighbours, index.descriptors.rows);
     cv::Mat neighbours, distances;
     index.flann->knnSearch(queries, neighbours, distances, k, cv::flann::SearchParams(kFlannChecks));
     if (stopped()) return cancelled();
@@ -314,15 +326,35 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
     std::vector<float> sorted = nearest;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     const double typical = std::max(1e-9f, sorted[sorted.size() / 2]);
+    const int rows = static_cast<int>(index.owner.size());
+    // The catalogue rows a query matches, with their distances: the nearest and its copies.
+    std::vector<std::pair<int, double>> group;
     for (int q = 0; q < neighbours.rows; ++q) {
-      for (int j = 0; j < k; ++j) {
+      const int nearest_row = neighbours.at<int>(q, 0);
+      if (nearest_row < 0 || nearest_row >= rows) continue;
+      group.assign(1, {nearest_row, nearest[q]});
+      // The nearest's copies in other models (the same picture learned twice, a shared logo) are
+      // as near as it is and must not count against it; the first neighbour that is no copy is
+      // the competitor of Lowe's test. A second neighbour in the nearest's own model is repeated
+      // texture, a competitor as before.
+      double competitor = std::numeric_limits<double>::infinity();
+      for (int j = 1; j < k; ++j) {
         const int row = neighbours.at<int>(q, j);
-        if (row < 0 || row >= static_cast<int>(index.owner.size())) continue;
+        if (row < 0 || row >= rows) continue;
+        const bool new_model = std::none_of(group.begin(), group.end(), [&](const auto& g) {
+          return index.owner[g.first].first == index.owner[row].first;
+        });
         const double d = std::sqrt(distances.at<float>(q, j));
-        if (ratio) {
-          // Lowe's test: the nearest must be clearly nearer than the second; only it is kept.
-          if (j > 0 || k < 2 || d >= options.ratio_test * std::sqrt(distances.at<float>(q, 1))) break;
+        if (new_model && RowDistance(index.descriptors, row, nearest_row) <=
+                             kCopyDistance * nearest[q]) {
+          group.emplace_back(row, d);
+          continue;
         }
+        competitor = d;
+        break;
+      }
+      if (ratio && nearest[q] >= options.ratio_test * competitor) continue;
+      for (const auto& [row, d] : group) {
         const auto [e, f] = index.owner[row];
         const double stability = StabilityOf(catalogue.entries()[e].model->features[f],
                                              options.descriptor);
@@ -348,7 +380,17 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       std::min(0.5, std::numbers::pi * options.inlier_threshold_px * options.inlier_threshold_px /
                         (static_cast<double>(gray.cols) * gray.rows));
   const double log10_models = std::log10(std::max(1, entries));
+  // Number of false alarms (a-contrario RANSAC, Moisan, Moulon and Monasse 2012) of `inliers` among
+  // `n` matches: how many hypotheses this good chance alone would give if the matches were random,
+  // over the models tried, the choices of inlier count (n - 4) and of sample and inlier set. Score
+  // 1 / (1 + NFA) is 0.5 at one expected false alarm.
+  const auto score_of = [&](int n, int inliers) {
+    const double log10_nfa = log10_models + std::log10(std::max(1.0, n - 4.0)) + Log10Choose(n, 4) +
+                             Log10BinomialTail(n - 4, inliers - 4, inlier_probability);
+    return 1 / (1 + std::pow(10.0, std::min(log10_nfa, 300.0)));
+  };
   std::vector<PlanarDetection> present, absent;
+  std::vector<std::vector<int>> present_inliers;  // per present detection, its scene features
   for (int e : order) {
     if (stopped()) return cancelled();
     const PlanarModel& model = *catalogue.entries()[e].model;
@@ -370,19 +412,13 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           EstimateHomography(model_points, scene_points, fit_options);
       if (!fit.ok()) break;
       const int n = static_cast<int>(remaining.size());
-      // Number of false alarms (a-contrario RANSAC, Moisan, Moulon and Monasse 2012): how many
-      // hypotheses this good chance alone would give if the matches were random, over the models
-      // tried, the choices of inlier count (n - 4) and of sample and inlier set. Score 1 / (1 + NFA)
-      // is 0.5 at one expected false alarm.
-      const double log10_nfa = log10_models + std::log10(std::max(1.0, n - 4.0)) + Log10Choose(n, 4) +
-                               Log10BinomialTail(n - 4, fit->inliers - 4, inlier_probability);
       PlanarDetection d;
       d.entry = e;
       d.homography = fit->h;
       d.inliers = fit->inliers;
       d.matches = n;
       d.instance = instances;
-      d.score = 1 / (1 + std::pow(10.0, std::min(log10_nfa, 300.0)));
+      d.score = score_of(n, fit->inliers);
       const std::array<Point2d, 4> corners_model{
           Point2d{0, 0}, Point2d{double(model.image_width), 0},
           Point2d{double(model.image_width), double(model.image_height)},
@@ -406,12 +442,76 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       ++instances;
       // The next instance may only use matches this one does not explain.
       std::vector<Correspondence> rest;
-      for (int i = 0; i < n; ++i)
-        if (!fit->inlier_mask[i]) rest.push_back(remaining[i]);
+      std::vector<int> explained;
+      for (int i = 0; i < n; ++i) {
+        if (fit->inlier_mask[i]) {
+          explained.push_back(remaining[i].scene);
+        } else {
+          rest.push_back(remaining[i]);
+        }
+      }
+      std::sort(explained.begin(), explained.end());
+      present_inliers.push_back(std::move(explained));
       remaining = std::move(rest);
     }
     if (instances == 0) absent.push_back(best_rejected);
   }
+
+  // 4. Look-alikes. An object that shares a logo or part of its picture with the one in view
+  // matches the shared part too, through the same scene features. A detection stays present only
+  // if the scene features that no overlapping detection of another object explains make it
+  // significant on their own, or if the other's own features do not either: two identical
+  // pictures are then both reported, with equal scores and outlines, and the ambiguity is visible.
+  const auto significant = [&](const PlanarDetection& d, int own) {
+    return own >= options.min_inliers && score_of(d.matches, own) >= options.decision_threshold;
+  };
+  std::vector<int> explained_by(present.size(), -1);
+  std::vector<int> own_inliers(present.size());
+  for (size_t b = 0; b < present.size(); ++b) {
+    own_inliers[b] = present[b].inliers;
+    for (size_t a = 0; a < present.size(); ++a) {
+      if (present[a].entry == present[b].entry) continue;
+      const std::vector<int>& ia = present_inliers[a];
+      const std::vector<int>& ib = present_inliers[b];
+      std::vector<int> shared;
+      std::set_intersection(ia.begin(), ia.end(), ib.begin(), ib.end(), std::back_inserter(shared));
+      if (shared.empty()) continue;
+      const int own_a = static_cast<int>(ia.size() - shared.size());
+      const int own_b = static_cast<int>(ib.size() - shared.size());
+      if (significant(present[a], own_a) && !significant(present[b], own_b)) {
+        explained_by[b] = static_cast<int>(a);
+        own_inliers[b] = std::min(own_inliers[b], own_b);
+      }
+    }
+  }
+  // An explained detection is reported absent, scored by its own evidence, unless another instance
+  // of its object stays present.
+  std::vector<PlanarDetection> kept;
+  std::vector<PlanarDetection> explained;  // at most one per entry: the best by own evidence
+  for (size_t i = 0; i < present.size(); ++i) {
+    if (explained_by[i] < 0) {
+      kept.push_back(present[i]);
+      continue;
+    }
+    PlanarDetection d = present[i];
+    d.present = false;
+    d.instance = 0;
+    d.score = score_of(d.matches, own_inliers[i]);
+    const auto same = std::find_if(explained.begin(), explained.end(),
+                                   [&](const PlanarDetection& x) { return x.entry == d.entry; });
+    if (same == explained.end()) {
+      explained.push_back(d);
+    } else if (d.score > same->score) {
+      *same = d;
+    }
+  }
+  for (const PlanarDetection& d : explained) {
+    if (std::none_of(kept.begin(), kept.end(),
+                     [&](const PlanarDetection& k) { return k.entry == d.entry; })) {
+      absent.push_back(d);
+    }
+  }
+  present = std::move(kept);
   result.timings.verify_ms = MillisecondsSince(start);
   std::stable_sort(present.begin(), present.end(),
                    [](const PlanarDetection& a, const PlanarDetection& b) { return a.score > b.score; });

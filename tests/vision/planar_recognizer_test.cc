@@ -30,9 +30,10 @@ cv::Mat Texture(int width, int height, uint32_t seed) {
   return img;
 }
 
-// The model warped into a cluttered scene by `h` (model -> scene).
-cv::Mat Scene(const cv::Mat& model, const cv::Mat& h, uint32_t seed, double gain = 1.0) {
-  cv::Mat scene = Texture(640, 480, seed);
+// The model warped onto `scene` by `h` (model -> scene).
+cv::Mat PasteInto(const cv::Mat& background, const cv::Mat& model, const cv::Mat& h,
+                  double gain = 1.0) {
+  cv::Mat scene = background.clone();
   cv::Mat warped, mask;
   cv::warpPerspective(model, warped, h, scene.size(), cv::INTER_LINEAR);
   cv::warpPerspective(cv::Mat(model.size(), CV_8UC1, cv::Scalar(255)), mask, h, scene.size(),
@@ -40,6 +41,11 @@ cv::Mat Scene(const cv::Mat& model, const cv::Mat& h, uint32_t seed, double gain
   if (gain != 1.0) warped.convertTo(warped, CV_8U, gain);
   warped.copyTo(scene, mask);
   return scene;
+}
+
+// The model warped into a cluttered scene by `h`.
+cv::Mat Scene(const cv::Mat& model, const cv::Mat& h, uint32_t seed, double gain = 1.0) {
+  return PasteInto(Texture(640, 480, seed), model, h, gain);
 }
 
 cv::Mat Similarity(double scale, double angle_deg, double tx, double ty) {
@@ -100,25 +106,29 @@ TEST(LearnPlanarModel, FeaturesHaveDescriptorsAndStability) {
   }
 }
 
-class Pipelines : public testing::TestWithParam<bool> {
- protected:
-  PlanarOptions Options() const { return GetParam() ? PaperOptions() : PlanarOptions{}; }
-};
-
-TEST_P(Pipelines, FindsAWarpedObjectPrecisely) {
+void ExpectFoundPrecisely(const PlanarOptions& options, const cv::Mat& background) {
   const cv::Mat model = Texture(320, 240, 11);
-  const auto catalogue = CatalogueOf({model}, Options());
+  const auto catalogue = CatalogueOf({model}, options);
   const cv::Mat h = Similarity(0.9, 25, 200, 60);
-  const auto result = RecognizePlanar(*catalogue, Scene(model, h, 12), Options());
+  const cv::Mat scene = PasteInto(background, model, h);
+  const auto result = RecognizePlanar(*catalogue, scene, options);
   ASSERT_TRUE(result.ok()) << result.status();
   ASSERT_FALSE(result->detections.empty());
   const PlanarDetection& d = result->detections[0];
   EXPECT_TRUE(d.present);
   EXPECT_GT(d.score, 0.99);
-  EXPECT_LT(MeanCornerError(d, h, 320, 240), 3.0);
+  EXPECT_LT(MeanCornerError(d, h, 320, 240), 3.0) << d.inliers << " of " << d.matches;
 }
 
-INSTANTIATE_TEST_SUITE_P(OursAndPaper, Pipelines, testing::Bool());
+TEST(RecognizePlanar, FindsAWarpedObjectInClutterPrecisely) {
+  ExpectFoundPrecisely({}, Texture(640, 480, 12));
+}
+
+// The paper's LMedS needs most matches right, as in Kim and Kweon's scenes of objects on a plain
+// table; in clutter it breaks (the bench measures how often).
+TEST(PaperOptions, FindsAWarpedObjectOnAPlainBackgroundPrecisely) {
+  ExpectFoundPrecisely(PaperOptions(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
+}
 
 TEST(RecognizePlanar, InvariantToRotationScaleAndGain) {
   const cv::Mat model = Texture(320, 240, 21);
@@ -254,6 +264,44 @@ TEST(RecognizePlanar, BoxInSceneMatchesReference) {
   ASSERT_TRUE(result.ok());
   ASSERT_EQ(PresentCount(*result, 0), 1);
   EXPECT_LE(MeanCornerError(result->detections[0], reference, model.cols, model.rows), 5.0);
+}
+
+// Regression: with the same picture learned twice, the catalogue-wide ratio test compared each
+// match with its own copy and kept neither, so neither object was found.
+TEST(RecognizePlanar, IdenticalModelsAreBothPresentWithEqualScores) {
+  RECOG_REQUIRE_FILE(model_path, testdata::OpencvDoc("box.png"));
+  RECOG_REQUIRE_FILE(scene_path, testdata::OpencvDoc("box_in_scene.png"));
+  const cv::Mat model = cv::imread(model_path, cv::IMREAD_GRAYSCALE);
+  const cv::Mat scene = cv::imread(scene_path, cv::IMREAD_GRAYSCALE);
+  const auto catalogue = CatalogueOf({model, model}, {});
+  const auto result = RecognizePlanar(*catalogue, scene, {});
+  ASSERT_TRUE(result.ok());
+  ASSERT_EQ(PresentCount(*result, 0), 1);
+  ASSERT_EQ(PresentCount(*result, 1), 1);
+  const PlanarDetection& a = result->detections[0];
+  const PlanarDetection& b = result->detections[1];
+  EXPECT_EQ(a.score, b.score);
+  EXPECT_EQ(a.inliers, b.inliers);
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_NEAR(a.outline[c].x, b.outline[c].x, 1e-9);
+    EXPECT_NEAR(a.outline[c].y, b.outline[c].y, 1e-9);
+  }
+}
+
+// Two look-alikes sharing half their picture (a brand's flavour variants): the one in view is
+// found and the other, which matches the shared half as well, is reported absent.
+TEST(RecognizePlanar, LookalikeSharingHalfThePictureIsNotReported) {
+  const cv::Mat first = Texture(320, 240, 101);
+  cv::Mat second = first.clone();
+  Texture(160, 240, 102).copyTo(second(cv::Rect(160, 0, 160, 240)));
+  const auto catalogue = CatalogueOf({first, second}, {});
+  for (int shown = 0; shown < 2; ++shown) {
+    const cv::Mat scene = Scene(shown == 0 ? first : second, Similarity(0.9, 25, 220, 60), 103);
+    const auto result = RecognizePlanar(*catalogue, scene, {});
+    ASSERT_TRUE(result.ok());
+    EXPECT_EQ(PresentCount(*result, shown), 1) << "shown " << shown;
+    EXPECT_EQ(PresentCount(*result, 1 - shown), 0) << "shown " << shown;
+  }
 }
 
 }  // namespace
