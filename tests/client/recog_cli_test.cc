@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -199,6 +200,30 @@ TEST_F(RecogCliTest, JsonRecognizeHasContractKeysAndAnnotates) {
   EXPECT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("box"), std::string::npos);
   EXPECT_NE(table.out.find("yes"), std::string::npos) << table.out;
+}
+
+// The same picture learned under two names: both are present, with one score and one outline.
+TEST_F(RecogCliTest, DuplicateModelsAreBothPresent) {
+  RECOG_REQUIRE_FILE(model, testdata::OpencvDoc("box.png"));
+  RECOG_REQUIRE_FILE(scene, testdata::OpencvDoc("box_in_scene.png"));
+  ASSERT_EQ(Recog(Server() + " learn --name box --width-m 0.12 " + model).exit_code, 0);
+  ASSERT_EQ(Recog(Server() + " learn --name box2 --width-m 0.12 " + model).exit_code, 0);
+  const Outcome run = Recog(Server() + " --json recognize " + scene);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Struct response = ParseJson(run.out);
+  const auto& detections = response.fields().at("detections").list_value().values();
+  std::map<std::string, const Struct*> present;
+  for (const Value& v : detections) {
+    const Struct& d = v.struct_value();
+    if (!d.fields().at("present").bool_value()) continue;
+    present[d.fields().at("object").struct_value().fields().at("name").string_value()] = &d;
+  }
+  ASSERT_EQ(present.size(), 2u) << run.out;
+  ASSERT_TRUE(present.contains("box") && present.contains("box2")) << run.out;
+  EXPECT_EQ(present["box"]->fields().at("score").number_value(),
+            present["box2"]->fields().at("score").number_value());
+  EXPECT_EQ(present["box"]->fields().at("outline").DebugString(),
+            present["box2"]->fields().at("outline").DebugString());
 }
 
 TEST_F(RecogCliTest, GetAndDelete) {
