@@ -1,6 +1,7 @@
 # Algorithms: pure C++ on OpenCV and Eigen. No gRPC, no SQL, no proto.
 add_library(recognition_vision STATIC
   image_io.cc
+  image_header.cc
   zernike.cc
   scale_space.cc
   homography.cc

@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "vision/image_header.h"
 
 namespace vision {
 namespace {
@@ -24,20 +25,22 @@ absl::Status CheckPixels(int64_t width, int64_t height, int64_t max_pixels) {
 
 absl::StatusOr<cv::Mat> DecodeGray(std::string_view bytes, int64_t max_pixels) {
   if (bytes.empty()) return absl::InvalidArgumentError("image is empty (0 bytes)");
+  // OpenCV allocates and inflates whatever size the file declares (only JPEG can be shrunk while
+  // decoding), so the size is bounded from the header before a decoder sees the bytes.
+  const absl::StatusOr<ImageHeader> header = ReadImageHeader(bytes);
+  if (!header.ok()) return header.status();
+  if (absl::Status size = CheckPixels(header->width, header->height, max_pixels); !size.ok()) {
+    return size;
+  }
+  if (header->tile_width * header->tile_height > max_pixels) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "image tiles are ", header->tile_width, "x", header->tile_height, " = ",
+        header->tile_width * header->tile_height, " pixels, above the limit of ", max_pixels));
+  }
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
                        const_cast<char*>(bytes.data()));
-  // Reading the header first bounds the memory a hostile picture can make us allocate.
   cv::Mat gray;
   try {
-    cv::Mat probe = cv::imdecode(buffer, cv::IMREAD_REDUCED_GRAYSCALE_8);
-    if (probe.empty()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("image bytes (", bytes.size(), ") are not a picture this server can decode"));
-    }
-    // A 1/8 reduced decode gives the size to within 8 pixels per side at 1/64 of the cost.
-    const absl::Status bound = CheckPixels(static_cast<int64_t>(probe.cols) * 8 - 7,
-                                           static_cast<int64_t>(probe.rows) * 8 - 7, max_pixels);
-    if (!bound.ok()) return bound;
     gray = cv::imdecode(buffer, cv::IMREAD_GRAYSCALE);
   } catch (const cv::Exception& e) {
     return absl::InvalidArgumentError(absl::StrCat("image could not be decoded: ", e.what()));
@@ -46,7 +49,15 @@ absl::StatusOr<cv::Mat> DecodeGray(std::string_view bytes, int64_t max_pixels) {
     return absl::InvalidArgumentError(
         absl::StrCat("image bytes (", bytes.size(), ") are not a picture this server can decode"));
   }
-  if (absl::Status size = CheckPixels(gray.cols, gray.rows, max_pixels); !size.ok()) return size;
+  // The bound above holds only if the decoder read the size we did. EXIF orientation may transpose
+  // a JPEG, which keeps the pixel count.
+  const bool as_declared = (gray.cols == header->width && gray.rows == header->height) ||
+                           (gray.cols == header->height && gray.rows == header->width);
+  if (!as_declared) {
+    return absl::InvalidArgumentError(absl::StrCat("image header says ", header->width, "x",
+                                                   header->height, ", pixels are ", gray.cols, "x",
+                                                   gray.rows));
+  }
   if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U, 1.0 / 256);
   return gray;
 }

@@ -11,9 +11,12 @@
 
 namespace vision {
 
-// Decodes an encoded picture (PNG, JPEG, PGM, ...) into CV_8UC1. INVALID_ARGUMENT if the bytes are
-// empty or not a picture OpenCV can read, or if it has more than `max_pixels` pixels (checked from the
-// header before the pixels are decoded, so a decompression bomb costs nothing).
+// Decodes an encoded picture (PNG, JPEG, WebP, TIFF, BMP or PNM) into CV_8UC1. INVALID_ARGUMENT if
+// the bytes are empty or in another format, if their header is truncated or inconsistent (see
+// ReadImageHeader), if it declares more than `max_pixels` pixels (or TIFF tiles that large), or if
+// the pixels do not decode to the size it declares. The size is checked from the header before any
+// pixel is decoded, so a decompression bomb costs next to nothing. A JPEG's EXIF orientation is
+// applied, so its width and height may come out swapped.
 absl::StatusOr<cv::Mat> DecodeGray(std::string_view bytes, int64_t max_pixels);
 
 enum class PixelLayout { kGray8, kBgr8, kRgb8, kBgra8 };

@@ -325,6 +325,21 @@ TEST_F(ServiceTest, RecognizeBadInput) {
   EXPECT_EQ(Recognize(depth, &response).error_code(), grpc::StatusCode::UNIMPLEMENTED);
 }
 
+// A picture's size is judged from its header: a PNG that declares 16000x16000 is refused for its
+// size, whatever its pixel data would have inflated to.
+TEST_F(ServiceTest, RecognizeRefusesAnOversizedPictureFromItsHeader) {
+  std::string png = EncodePng(TexturedImage(64, 64, 15));
+  ASSERT_EQ(png.substr(12, 4), "IHDR");
+  const std::string side("\x00\x00\x3e\x80", 4);  // 16000, big-endian
+  png.replace(16, 4, side);
+  png.replace(20, 4, side);
+  rv1::RecognizeResponse response;
+  const grpc::Status status = Recognize(RecognizeRequestFor(png), &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("16000x16000"), std::string::npos) << status.error_message();
+  EXPECT_NE(status.error_message().find("limit"), std::string::npos) << status.error_message();
+}
+
 TEST_F(ServiceTest, MessagesAboveGrpcDefaultLimitArrive) {
   // 5.2 MB, above gRPC's default 4 MiB receive limit: the server must see it (and reject its
   // pixels), not refuse the message.
