@@ -5,6 +5,9 @@ add_library(recog_bench_planar STATIC
   json_writer.cc
   planar_dataset.cc
   synthetic_scenes.cc
+  hard_objects.cc
+  distractors.cc
+  repeatability.cc
   planar_eval.cc
   sift_pipeline.cc
   zernike_pipeline.cc
@@ -15,7 +18,8 @@ target_compile_definitions(recog_bench_planar PUBLIC
   RECOG_OPENCV_DOC_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}")
 target_link_libraries(recog_bench_planar
   PUBLIC recognition_vision opencv_core absl::status absl::statusor
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d absl::str_format)
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_features2d opencv_flann opencv_calib3d
+          absl::str_format)
 
 add_executable(recog-bench recog_bench_main.cc)
 target_link_libraries(recog-bench PRIVATE recog_bench_planar opencv_core)

@@ -3,6 +3,7 @@
 #include <fstream>
 #include <optional>
 
+#include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "absl/status/status.h"
@@ -89,6 +90,34 @@ absl::StatusOr<Suite> LoadBoxSuite(const fs::path& dir, double threshold_px) {
   suite.threshold_px = threshold_px;
   suite.models.push_back({"box/box.png", *std::move(model)});
   suite.scenes.push_back({"box", "box_in_scene", *std::move(scene), {{0, *h}}});
+  return suite;
+}
+
+absl::StatusOr<Suite> LoadGrafSuite(const fs::path& opencv_data, double threshold_px) {
+  absl::StatusOr<cv::Mat> model = ReadGray(opencv_data / "graf1.png");
+  if (!model.ok()) return model.status();
+  absl::StatusOr<cv::Mat> scene = ReadGray(opencv_data / "graf3.png");
+  if (!scene.ok()) return scene.status();
+  const fs::path h_file = opencv_data / "H1to3p.xml";
+  if (!fs::exists(h_file)) {
+    return absl::NotFoundError(absl::StrCat("cannot read homography ", h_file.string()));
+  }
+  cv::Mat h;
+  try {
+    cv::FileStorage fs(h_file.string(), cv::FileStorage::READ);
+    fs["H13"] >> h;
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(h_file.string(), ": ", e.what()));
+  }
+  if (h.rows != 3 || h.cols != 3 || h.channels() != 1) {
+    return absl::InvalidArgumentError(absl::StrCat(h_file.string(), ": no 3x3 matrix H13"));
+  }
+  h.convertTo(h, CV_64F);
+  Suite suite;
+  suite.name = "graf";
+  suite.threshold_px = threshold_px;
+  suite.models.push_back({"graf/graf1.png", *std::move(model)});
+  suite.scenes.push_back({"graf_1to3", "graf_1to3", *std::move(scene), {{0, cv::Matx33d(h)}}});
   return suite;
 }
 

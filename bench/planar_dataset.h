@@ -50,6 +50,11 @@ absl::StatusOr<Suite> LoadOxfordSuite(const std::filesystem::path& dir, const st
 // 2d/box: box.png in box_in_scene.png with box_in_scene.H_ref.txt (reference, not ground truth).
 absl::StatusOr<Suite> LoadBoxSuite(const std::filesystem::path& dir, double threshold_px);
 
+// opencv-doc's graffiti pair (examples/data): graf1.png is the model, graf3.png the scene,
+// H1to3p.xml (an OpenCV FileStorage matrix "H13") the reference homography. Suite "graf",
+// condition "graf_1to3".
+absl::StatusOr<Suite> LoadGrafSuite(const std::filesystem::path& opencv_data, double threshold_px);
+
 // Reads a 3x3 homography written as 9 whitespace-separated numbers, row-major.
 absl::StatusOr<cv::Matx33d> ReadHomographyText(const std::filesystem::path& file);
 

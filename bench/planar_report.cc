@@ -1,5 +1,6 @@
 #include "bench/planar_report.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_format.h"
@@ -51,6 +52,21 @@ void WriteTally(JsonWriter& json, const Tally& t) {
   json.EndObject().EndObject();
 }
 
+void WritePeer(JsonWriter& json, const SiftPeerOptions& o) {
+  json.BeginObject()
+      .StringField("pipeline", o.name)
+      .BoolField("inverted_search", o.inverted_search)
+      .NumberField("ratio", o.ratio)
+      .StringField("ratio_test", o.ratio_test == RatioTest::kSquaredAtMost
+                                     ? "squared_distances_at_most"
+                                     : "distances_below")
+      .NumberField("ransac_threshold_px", o.ransac_threshold_px)
+      .IntField("min_inliers", o.min_inliers)
+      .IntField("kd_trees", o.kd_trees)
+      .IntField("checks", o.checks)
+      .EndObject();
+}
+
 }  // namespace
 
 void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
@@ -58,9 +74,12 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
          "fp = false positives / absent-object decisions,\n"
          "err = mean corner error (px) over recognised objects,\n"
          "ms = wall clock per image, one thread.\n\n";
+  // Each pipeline's block is as wide as its name needs, so rows line up under the header.
+  auto name_width = [](const std::string& p) { return std::max<int>(6, p.size()); };
   std::string header = absl::StrFormat("%-20s %-13s %4s %4s", "condition", "suite", "imgs", "objs");
   for (const std::string& p : r.pipelines) {
-    header += absl::StrFormat(" | %-6s %6s %7s %6s %7s", p, "rate", "fp", "err", "ms");
+    header +=
+        absl::StrFormat(" | %-*s %6s %7s %6s %7s", name_width(p), p, "rate", "fp", "err", "ms");
   }
   out << header << "\n" << std::string(header.size(), '-') << "\n";
   for (const ConditionResult& c : r.conditions) {
@@ -69,7 +88,8 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
         absl::StrFormat("%-20s %-13s %4d %4d", c.name, c.suite, any.scenes, any.objects);
     for (const std::string& p : r.pipelines) {
       const Tally& t = c.by_pipeline.at(p);
-      line += absl::StrFormat(" | %-6s %6s %7s %6s %7s", "", Percent(t.recognition_rate()),
+      line += absl::StrFormat(" | %-*s %6s %7s %6s %7s", name_width(p), "",
+                              Percent(t.recognition_rate()),
                               absl::StrFormat("%d/%d", t.false_positives, t.absent_decisions),
                               Fixed(t.mean_corner_error_px(), 6, 2), Fixed(t.ms_per_image(), 7, 1));
     }
@@ -156,7 +176,6 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
   }
   json.EndObject();
 
-  const SiftPeerOptions peer_options;
   json.BeginObject("run")
       .StringField("command", info.command)
       .BoolField("quick", info.quick)
@@ -164,15 +183,10 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
       .IntField("synthetic_seed", kSyntheticSeed)
       .BeginArray("suites");
   for (const std::string& s : r.suites_run) json.String(s);
-  json.EndArray()
-      .BeginObject("peer")
-      .NumberField("ratio", peer_options.ratio)
-      .NumberField("ransac_threshold_px", peer_options.ransac_threshold_px)
-      .IntField("min_inliers", peer_options.min_inliers)
-      .IntField("kd_trees", peer_options.kd_trees)
-      .IntField("checks", peer_options.checks)
-      .EndObject()
-      .BeginArray("notes");
+  json.EndArray();
+  WritePeer(json.Key("peer"), SiftPeerOptions{});
+  WritePeer(json.Key("peer_per_model"), SiftPerModelOptions());
+  json.BeginArray("notes");
   for (const std::string& n : r.notes) json.String(n);
   json.EndArray().EndObject();
 

@@ -59,9 +59,16 @@ std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchO
       return LoadOxfordSuite(two_d / "iguazu_noise", "iguazu_noise", kIguazuThresholdPx);
     });
   }
-  loaders.emplace_back("synthetic", [&options] {
-    return MakeSyntheticSuite({.opencv_data = options.opencv_data, .quick = options.quick});
+  const SyntheticOptions synthetic = {.opencv_data = options.opencv_data, .quick = options.quick};
+  loaders.emplace_back("synthetic", [synthetic] { return MakeSyntheticSuite(synthetic); });
+  // graf1 -> graf3 is a pair from the Oxford graffiti sequence with its published reference
+  // homography, as accurate as the other Oxford pairs', so it gets their threshold. Its own
+  // one-model catalogue: graf1 is also a synthetic catalogue object.
+  loaders.emplace_back("graf", [opencv_data = options.opencv_data] {
+    return LoadGrafSuite(opencv_data, kOxfordThresholdPx);
   });
+  loaders.emplace_back("low_texture", [synthetic] { return MakeLowTextureSuite(synthetic); });
+  loaders.emplace_back("lookalikes", [synthetic] { return MakeLookalikeSuite(synthetic); });
   return loaders;
 }
 
@@ -92,7 +99,10 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
     paper_ratio.ratio_test = vision::PlanarOptions{}.ratio_test;
     pipelines.push_back(MakeZernikePipeline("paper-ratio", paper_ratio));
   }
+  // The peer as find_object runs it by default (the one ratios are taken against), then the
+  // per-model mode the bench ran before.
   pipelines.push_back(MakeSiftPipeline());
+  pipelines.push_back(MakeSiftPipeline(SiftPerModelOptions()));
   return pipelines;
 }
 
@@ -133,6 +143,15 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
         result.notes.push_back(absl::StrCat(std::string(p->name()), " could not learn ", failure));
         progress << "[planar] " << result.notes.back() << "\n";
       }
+    }
+    // One untimed call per pipeline on the suite's largest scene: the first call to need a larger
+    // buffer pays for growing the heap, and without this that would be whichever pipeline runs
+    // first (seen as 50-300 ms on sift, none on sift_per_model right after it).
+    if (!suite->scenes.empty()) {
+      const Scene& largest = *std::max_element(
+          suite->scenes.begin(), suite->scenes.end(),
+          [](const Scene& a, const Scene& b) { return a.gray.total() < b.gray.total(); });
+      for (const auto& p : pipelines) p->Recognize(largest.gray).IgnoreError();
     }
 
     ConditionResult* current = nullptr;

@@ -39,7 +39,8 @@ struct ConditionResult {
 };
 
 struct PlanarBenchResult {
-  std::vector<std::string> pipelines;       // report order: ours, paper, sift
+  // Report order: ours, paper, the ablation ones, sift, sift_per_model.
+  std::vector<std::string> pipelines;
   std::vector<ConditionResult> conditions;  // in the order they ran
   std::map<std::string, Tally> overall;     // every scene of every suite
   std::vector<std::string> suites_run;

@@ -12,26 +12,41 @@
 
 #include "bench/planar_report.h"
 #include "bench/planar_runner.h"
+#include "bench/repeatability.h"
 
 namespace {
 
 constexpr std::string_view kUsage =
     "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--shared-data DIR]\n"
     "                          [--opencv-data DIR] [--quick] [--ablation]\n"
+    "       recog-bench repeatability [--json FILE] [--opencv-data DIR] [--quick]\n"
     "\n"
+    "repeatability: how many of our corners and of SIFT's keypoints in each synthetic model\n"
+    "image are found again where the exact homography puts them, per condition (scale,\n"
+    "rotation, illumination, tilt); see bench/repeatability.h.\n"
+    "\n"
+    "planar:\n"
     "Runs our planar recogniser (default options), the paper's pipeline (PaperOptions)\n"
-    "and the SIFT peer (SIFT + FLANN KD-tree + ratio 0.75 + RANSAC, present iff >= 10\n"
-    "inliers) on the same images, one thread each, and prints recognition rate,\n"
+    "and two SIFT peers on the same images, one thread each, and prints recognition rate,\n"
     "false-positive rate, mean corner error and ms per image per condition and overall.\n"
+    "Both peers: OpenCV SIFT, FLANN KD-tree (4 trees, 32 checks), RANSAC 3 px per model,\n"
+    "present iff >= 10 inliers.\n"
+    "  sift            find_object's defaults: one index over the whole catalogue, queried\n"
+    "                  by the scene; ratio 0.8 on squared distances; each match goes to the\n"
+    "                  model of its nearest neighbour. Ratios are taken against this peer.\n"
+    "  sift_per_model  the scene indexed, each model queried against it, ratio 0.75\n"
+    "                  (OpenCV's feature_homography tutorial).\n"
     "\n"
     "  --json FILE         also write the figures as JSON\n"
     "  --dataset DIR       run only this Oxford-layout folder (img1.*..imgN.*, H1toNp; 10 px);\n"
     "                      repeatable\n"
     "  --shared-data DIR   holds 2d/box, 2d/oxford_boat, 2d/iguazu_noise\n"
     "                      (default $RECOG_SHARED_DATA, else ../shared/data)\n"
-    "  --opencv-data DIR   opencv-doc sample pictures for the synthetic scenes\n"
+    "  --opencv-data DIR   opencv-doc sample pictures (and graf1/graf3/H1to3p.xml) for the\n"
+    "                      synthetic, graf, low_texture and lookalikes suites\n"
     "                      (default: opencv-doc examples/data, as found at build time)\n"
-    "  --quick             a reduced set (box and a few synthetic scenes) for a smoke test\n"
+    "  --quick             a reduced set of every suite (box, synthetic, graf, low_texture,\n"
+    "                      lookalikes; no Oxford folders) for a smoke test\n"
     "  --ablation          also ours with LMedS, with MAGSAC, with Zernike magnitudes, and the\n"
     "                      paper with our ratio test\n";
 
@@ -95,6 +110,46 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
 
 }  // namespace
 
+int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::string& command) {
+  bench::SyntheticOptions options{.opencv_data = RECOG_OPENCV_DOC_DATA_DIR};
+  std::string json_path;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--quick") {
+      options.quick = true;
+    } else if (a == "--json" || a == "--opencv-data") {
+      if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
+      const std::string value(args[++i]);
+      if (a == "--json") {
+        json_path = value;
+      } else {
+        options.opencv_data = value;
+      }
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+  absl::StatusOr<std::vector<bench::RepeatabilityRow>> rows =
+      bench::RunRepeatability(options, std::cerr);
+  if (!rows.ok()) {
+    std::cerr << "recog-bench: " << rows.status() << "\n";
+    return 1;
+  }
+  bench::PrintRepeatabilityTable(*rows, std::cout);
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << bench::RepeatabilityJson(*rows, command);
+    if (!out) {
+      std::cerr << "recog-bench: cannot write " << json_path << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   // The server's heap settings (server/main.cc). Without them, whichever pipeline touches a new
   // image size first pays the page faults of fresh buffers and the ones after it reuse its freed
@@ -110,5 +165,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
+  if (args[0] == "repeatability") {
+    return RunRepeatabilitySuite({args.begin() + 1, args.end()}, command);
+  }
   return Usage("unknown suite " + std::string(args[0]));
 }

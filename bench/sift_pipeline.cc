@@ -1,6 +1,8 @@
 #include "bench/sift_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -22,7 +24,7 @@ class SiftPipeline : public PlanarPipeline {
   explicit SiftPipeline(const SiftPeerOptions& options)
       : options_(options), sift_(cv::SIFT::create()) {}
 
-  std::string_view name() const override { return "sift"; }
+  std::string_view name() const override { return options_.name; }
 
   std::vector<std::string> Learn(const std::vector<ModelImage>& models) override {
     std::vector<std::string> failures;
@@ -33,12 +35,21 @@ class SiftPipeline : public PlanarPipeline {
       if (model.keypoints.size() < 4) failures.push_back(m.name + ": fewer than 4 SIFT features");
       models_.push_back(std::move(model));
     }
+    if (options_.inverted_search) {
+      // Row r of the catalogue index is descriptor r - first_row_[m] of the model m whose range
+      // holds it.
+      first_row_.clear();
+      catalogue_ = cv::Mat();
+      for (const Model& model : models_) {
+        first_row_.push_back(catalogue_.rows);
+        if (!model.descriptors.empty()) catalogue_.push_back(model.descriptors);
+      }
+      index_.reset();
+      if (catalogue_.rows >= 2) index_ = BuildIndex(catalogue_);
+    }
     return failures;
   }
 
-  // find_object's classic mode (and OpenCV's feature_homography tutorial): index the scene's
-  // descriptors once, then query every model's descriptors against it, so each model gets its own
-  // ratio test and RANSAC.
   absl::StatusOr<Recognition> Recognize(const cv::Mat& gray) override {
     Recognition out;
     auto t0 = std::chrono::steady_clock::now();
@@ -49,22 +60,30 @@ class SiftPipeline : public PlanarPipeline {
     if (keypoints.size() < 2) return out;
 
     t0 = std::chrono::steady_clock::now();
-    // FLANN's randomised KD-trees draw from cv::theRNG(): a fixed seed keeps the peer's figures
-    // repeatable from run to run.
-    cv::theRNG() = cv::RNG(kFlannSeed);
-    cv::FlannBasedMatcher matcher(cv::makePtr<cv::flann::KDTreeIndexParams>(options_.kd_trees),
-                                  cv::makePtr<cv::flann::SearchParams>(options_.checks));
-    matcher.add(descriptors);
-    matcher.train();
     std::vector<std::vector<cv::Point2f>> model_pts(models_.size()), scene_pts(models_.size());
-    for (size_t m = 0; m < models_.size(); ++m) {
-      if (models_[m].descriptors.rows < 4) continue;
-      std::vector<std::vector<cv::DMatch>> knn;
-      matcher.knnMatch(models_[m].descriptors, knn, 2);
-      for (const std::vector<cv::DMatch>& k : knn) {
-        if (k.size() == 2 && k[0].distance < options_.ratio * k[1].distance) {
-          model_pts[m].push_back(models_[m].keypoints[k[0].queryIdx].pt);
-          scene_pts[m].push_back(keypoints[k[0].trainIdx].pt);
+    if (options_.inverted_search) {
+      if (index_ == nullptr) return out;
+      cv::Mat rows, dists;
+      Knn2(*index_, descriptors, rows, dists);
+      for (int i = 0; i < rows.rows; ++i) {
+        const int row = rows.at<int>(i, 0);
+        if (!Passes(rows, dists, i)) continue;
+        const size_t m =
+            std::upper_bound(first_row_.begin(), first_row_.end(), row) - first_row_.begin() - 1;
+        model_pts[m].push_back(models_[m].keypoints[row - first_row_[m]].pt);
+        scene_pts[m].push_back(keypoints[i].pt);
+      }
+    } else {
+      const std::unique_ptr<cv::flann::Index> scene_index = BuildIndex(descriptors);
+      for (size_t m = 0; m < models_.size(); ++m) {
+        if (models_[m].descriptors.rows < 4) continue;
+        cv::Mat rows, dists;
+        Knn2(*scene_index, models_[m].descriptors, rows, dists);
+        for (int i = 0; i < rows.rows; ++i) {
+          if (!Passes(rows, dists, i)) continue;
+          const int row = rows.at<int>(i, 0);
+          model_pts[m].push_back(models_[m].keypoints[i].pt);
+          scene_pts[m].push_back(keypoints[row].pt);
         }
       }
     }
@@ -72,7 +91,8 @@ class SiftPipeline : public PlanarPipeline {
 
     t0 = std::chrono::steady_clock::now();
     for (size_t m = 0; m < models_.size(); ++m) {
-      if (model_pts[m].size() < 4) continue;
+      // Fewer matches than min_inliers can never pass; find_object does not fit those either.
+      if (model_pts[m].size() < static_cast<size_t>(std::max(4, options_.min_inliers))) continue;
       cv::Mat inlier_mask;
       const cv::Mat h = cv::findHomography(model_pts[m], scene_pts[m], cv::RANSAC,
                                            options_.ransac_threshold_px, inlier_mask);
@@ -95,12 +115,55 @@ class SiftPipeline : public PlanarPipeline {
     cv::Mat descriptors;
   };
 
+  // FLANN's randomised KD-trees draw from cv::theRNG(): a fixed seed keeps the peer's figures
+  // repeatable from run to run. The index points into `data`, which must outlive it.
+  std::unique_ptr<cv::flann::Index> BuildIndex(const cv::Mat& data) const {
+    cv::theRNG() = cv::RNG(kFlannSeed);
+    return std::make_unique<cv::flann::Index>(data,
+                                              cv::flann::KDTreeIndexParams(options_.kd_trees));
+  }
+
+  // Two nearest neighbours of each query row: index rows (CV_32S, -1 for none) and squared L2
+  // distances (CV_32F), as cv::flann::Index returns them.
+  void Knn2(cv::flann::Index& index, const cv::Mat& queries, cv::Mat& rows, cv::Mat& dists) const {
+    index.knnSearch(queries, rows, dists, 2, cv::flann::SearchParams(options_.checks));
+  }
+
+  // Whether query `i` has two neighbours and passes the ratio test.
+  bool Passes(const cv::Mat& rows, const cv::Mat& dists, int i) const {
+    if (rows.at<int>(i, 0) < 0 || rows.at<int>(i, 1) < 0) return false;
+    const float nearest_sq = dists.at<float>(i, 0);
+    const float second_sq = dists.at<float>(i, 1);
+    switch (options_.ratio_test) {
+      case RatioTest::kSquaredAtMost:
+        return nearest_sq <= options_.ratio * second_sq;
+      case RatioTest::kDistanceBelow:
+        // The square roots as cv::FlannBasedMatcher takes them, so the per-model figures match
+        // the DMatch-based code this replaced bit for bit.
+        return std::sqrt(nearest_sq) < options_.ratio * std::sqrt(second_sq);
+    }
+    return false;
+  }
+
   SiftPeerOptions options_;
   cv::Ptr<cv::SIFT> sift_;
   std::vector<Model> models_;
+  // Inverted search only: every model's descriptors stacked in model order, and their index.
+  cv::Mat catalogue_;
+  std::vector<int> first_row_;
+  std::unique_ptr<cv::flann::Index> index_;
 };
 
 }  // namespace
+
+SiftPeerOptions SiftPerModelOptions() {
+  SiftPeerOptions o;
+  o.name = "sift_per_model";
+  o.inverted_search = false;
+  o.ratio = 0.75f;
+  o.ratio_test = RatioTest::kDistanceBelow;
+  return o;
+}
 
 std::unique_ptr<PlanarPipeline> MakeSiftPipeline(const SiftPeerOptions& options) {
   return std::make_unique<SiftPipeline>(options);

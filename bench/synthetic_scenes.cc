@@ -7,12 +7,14 @@
 #include <random>
 #include <string_view>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "bench/hard_objects.h"
 
 namespace bench {
 namespace {
@@ -42,6 +44,27 @@ constexpr std::array kQuickRotationsDeg = {30};
 
 constexpr int kMultiScenes = 20;
 constexpr int kNoObjectScenes = 40;
+
+// Out-of-plane views: a 640x480 camera with an 800 px focal length (about 44 degrees across, a
+// common webcam field of view), the object's longer side spanning 55 % of the image width when
+// seen face-on.
+constexpr std::array kTiltsDeg = {0, 10, 20, 30, 40, 50, 60, 70};
+constexpr std::array kQuickTiltsDeg = {60};
+constexpr double kTiltFocalPx = 800;
+constexpr double kTiltFill = 0.55;
+// Perspective views are rendered this many times finer, then area-averaged (see PastePerspective).
+constexpr int kSupersample = 4;
+
+// Low-texture objects: 4:3 like most catalogue pictures, longer side kModelLongSide.
+const cv::Size kLowTextureSize(kModelLongSide, kModelLongSide * 3 / 4);
+constexpr double kBlurSigma = 5;  // model px: leaves only shading and soft outlines of a photo
+constexpr int kQuickLowTextureScenes = 2;
+
+// Look-alike pairs: the share of B that is A, one per pair in turn (the largest share, the
+// hardest case, first so quick mode has it).
+constexpr std::array kSharedFractions = {0.75, 0.5, 0.25};
+constexpr int kLookalikePairs = 6;
+constexpr int kQuickLookalikePairs = 2;
 
 // FNV-1a: a stable hash (std::hash is not) so a condition's scenes do not depend on which other
 // conditions run or in which order.
@@ -129,6 +152,25 @@ cv::Matx33d Similarity(cv::Size model, double scale, double degrees) {
   return cv::Matx33d(c, s, -(c * cx + s * cy), -s, c, -(-s * cx + c * cy), 0, 0, 1);
 }
 
+// Model pixels -> the image of a pinhole camera looking at the model's plane turned by `tilt_deg`
+// about the in-plane axis at `axis_deg` (screen angle), the model itself turned by `spin_deg` in
+// its plane. H = K [r1 r2 t] S exactly: S centres and spins the model (units: model pixels), the
+// plane sits at a depth where the model's longer side spans kTiltFill of the scene width at tilt 0,
+// and K = diag(f, f, 1) (the principal point is a translation, which PlaceRandomly chooses).
+cv::Matx33d TiltedView(cv::Size model, double tilt_deg, double axis_deg, double spin_deg) {
+  const double f = kTiltFocalPx;
+  const double depth = f * std::max(model.width, model.height) / (kTiltFill * kSceneSize.width);
+  const double axis = axis_deg * std::numbers::pi / 180;
+  const double tilt = tilt_deg * std::numbers::pi / 180;
+  cv::Matx33d r;
+  cv::Rodrigues(cv::Vec3d(std::cos(axis), std::sin(axis), 0) * tilt, r);
+  const cv::Matx33d plane_to_camera(r(0, 0), r(0, 1), 0, r(1, 0), r(1, 1), 0, r(2, 0), r(2, 1),
+                                    depth);
+  const cv::Matx33d h =
+      cv::Matx33d(f, 0, 0, 0, f, 0, 0, 0, 1) * plane_to_camera * Similarity(model, 1, spin_deg);
+  return h * (1 / h(2, 2));
+}
+
 std::array<cv::Point2d, 4> ModelCorners(cv::Size model) {
   const double w = model.width - 1;
   const double h = model.height - 1;
@@ -168,10 +210,34 @@ cv::Matx33d PlaceRandomly(const cv::Matx33d& shape, cv::Size model, cv::Size can
   return cv::Matx33d(1, 0, tx, 0, 1, ty, 0, 0, 1) * shape;
 }
 
+// Paste for a perspective `h`: it shrinks the model by different amounts in different places and
+// directions (and its upper-left determinant is no scale once translated), so no single
+// pre-resize anti-aliases it. The view is rendered kSupersample times finer and area-averaged
+// down, as a camera integrates over its pixels; at 4x even a 70-degree tilt samples the model
+// about once per model pixel.
+cv::Mat PastePerspective(const cv::Mat& model, const cv::Matx33d& h, cv::Mat& scene) {
+  const double s = kSupersample;
+  // Scene pixel centres x -> fine pixel centres (x + 0.5) * s - 0.5, what the area resize undoes.
+  const cv::Matx33d fine_h = cv::Matx33d(s, 0, 0.5 * s - 0.5, 0, s, 0.5 * s - 0.5, 0, 0, 1) * h;
+  const cv::Size fine(scene.cols * kSupersample, scene.rows * kSupersample);
+  cv::Mat src;
+  model.convertTo(src, CV_32F);
+  cv::Mat warped, alpha;
+  cv::warpPerspective(src, warped, fine_h, fine, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+  cv::warpPerspective(cv::Mat::ones(src.size(), CV_32F), alpha, fine_h, fine, cv::INTER_LINEAR,
+                      cv::BORDER_CONSTANT, 0);
+  cv::resize(warped, warped, scene.size(), 0, 0, cv::INTER_AREA);
+  cv::resize(alpha, alpha, scene.size(), 0, 0, cv::INTER_AREA);
+  cv::min(cv::max(alpha, 0.0), 1.0, alpha);
+  scene = scene.mul(1.0 - alpha) + warped;  // premultiplied, as in Paste
+  return alpha;
+}
+
 // Composites `model` warped by `h` onto `scene` (CV_32F) and returns the object's coverage (alpha).
 // Shrinking is done by area averaging first, as a camera integrates over its pixels; warping alone
 // would alias. The pre-resize is folded into the warp, so `h` stays exact.
 cv::Mat Paste(const cv::Mat& model, const cv::Matx33d& h, cv::Mat& scene) {
+  if (h(2, 0) != 0 || h(2, 1) != 0) return PastePerspective(model, h, scene);
   const double scale = std::sqrt(std::abs(h(0, 0) * h(1, 1) - h(0, 1) * h(1, 0)));
   cv::Mat src;
   model.convertTo(src, CV_32F);
@@ -261,18 +327,27 @@ class Generator {
                double occlusion, int cells_lo, int cells_hi) {
     std::mt19937 rng = SceneRng(options_.seed, condition, index);
     const int m = index % static_cast<int>(models_.size());
-    const cv::Mat& model = models_[m].gray;
-    const cv::Matx33d shape = Similarity(model.size(), scale, degrees);
-    const cv::Size canvas = CanvasFor(Bounds(shape, model.size()));
-    const cv::Matx33d h = PlaceRandomly(shape, model.size(), canvas, rng);
-    cv::Mat scene = Mosaic(clutter_, canvas, cells_lo, cells_hi, rng);
-    const cv::Mat alpha = Paste(model, h, scene);
-    std::string name = absl::StrCat(condition, "/", models_[m].name);
-    if (occlusion > 0) {
-      const double covered = Occlude(alpha, occlusion, clutter_, scene, rng);
-      name += absl::StrFormat(" (%.1f%% covered)", 100 * covered);
-    }
-    return {condition, name, Finish(scene, gain, rng), {{m, h}}};
+    const cv::Matx33d shape = Similarity(models_[m].gray.size(), scale, degrees);
+    return Place(condition, m, shape, gain, occlusion, cells_lo, cells_hi, rng);
+  }
+
+  // Object `index` (modulo the catalogue) seen from a camera tilted by `degrees` about a random
+  // axis, the object turned at random in its plane.
+  Scene Tilted(const std::string& condition, int index, double degrees) {
+    std::mt19937 rng = SceneRng(options_.seed, condition, index);
+    const int m = index % static_cast<int>(models_.size());
+    const double axis = Uniform(rng, 0, 360);
+    const double spin = Uniform(rng, 0, 360);
+    return Place(condition, m, TiltedView(models_[m].gray.size(), degrees, axis, spin), 1, 0, 2, 3,
+                 rng);
+  }
+
+  // Model `m` at kBaseScale, turned at random, in ordinary clutter.
+  Scene Turned(const std::string& condition, int index, int m) {
+    std::mt19937 rng = SceneRng(options_.seed, condition, index);
+    const double degrees = Uniform(rng, 0, 360);
+    return Place(condition, m, Similarity(models_[m].gray.size(), kBaseScale, degrees), 1, 0, 2, 3,
+                 rng);
   }
 
   // Several distinct catalogue objects, randomly turned, with non-overlapping bounding boxes.
@@ -324,12 +399,60 @@ class Generator {
   std::vector<ModelImage> TakeModels() { return std::move(models_); }
 
  private:
+  // Model `m` with `shape` (model pixels -> a frame about the object) at a random position.
+  Scene Place(const std::string& condition, int m, const cv::Matx33d& shape, double gain,
+              double occlusion, int cells_lo, int cells_hi, std::mt19937& rng) {
+    const cv::Mat& model = models_[m].gray;
+    const cv::Size canvas = CanvasFor(Bounds(shape, model.size()));
+    const cv::Matx33d h = PlaceRandomly(shape, model.size(), canvas, rng);
+    cv::Mat scene = Mosaic(clutter_, canvas, cells_lo, cells_hi, rng);
+    const cv::Mat alpha = Paste(model, h, scene);
+    std::string name = absl::StrCat(condition, "/", models_[m].name);
+    if (occlusion > 0) {
+      const double covered = Occlude(alpha, occlusion, clutter_, scene, rng);
+      name += absl::StrFormat(" (%.1f%% covered)", 100 * covered);
+    }
+    return {condition, name, Finish(scene, gain, rng), {{m, h}}};
+  }
+
   SyntheticOptions options_;
   std::vector<ModelImage> models_;
   std::vector<cv::Mat> clutter_;
 };
 
 std::string Trim(double v) { return absl::StrFormat("%g", v); }
+
+// An opencv-doc picture as a model: gray, its longer side kModelLongSide, named by its stem.
+absl::StatusOr<ModelImage> LoadModel(const SyntheticOptions& options, const std::string& file) {
+  absl::StatusOr<cv::Mat> gray = ReadGray(options.opencv_data / file);
+  if (!gray.ok()) return gray.status();
+  const double f = static_cast<double>(kModelLongSide) / std::max(gray->cols, gray->rows);
+  const cv::Size size(static_cast<int>(std::lround(gray->cols * f)),
+                      static_cast<int>(std::lround(gray->rows * f)));
+  return ModelImage{std::filesystem::path(file).stem().string(), Resize(*gray, size)};
+}
+
+// The synthetic catalogue (kQuickModels of it in quick mode).
+absl::StatusOr<std::vector<ModelImage>> LoadCatalogue(const SyntheticOptions& options) {
+  std::vector<ModelImage> models;
+  const size_t model_count = options.quick ? kQuickModels : CatalogueImageNames().size();
+  for (size_t i = 0; i < model_count; ++i) {
+    absl::StatusOr<ModelImage> model = LoadModel(options, CatalogueImageNames()[i]);
+    if (!model.ok()) return model.status();
+    models.push_back(*std::move(model));
+  }
+  return models;
+}
+
+absl::StatusOr<std::vector<cv::Mat>> LoadClutter(const SyntheticOptions& options) {
+  std::vector<cv::Mat> clutter;
+  for (const std::string& file : ClutterImageNames()) {
+    absl::StatusOr<cv::Mat> gray = ReadGray(options.opencv_data / file);
+    if (!gray.ok()) return gray.status();
+    clutter.push_back(*std::move(gray));
+  }
+  return clutter;
+}
 
 }  // namespace
 
@@ -371,30 +494,22 @@ const std::vector<std::string>& ClutterImageNames() {
   return names;
 }
 
+const std::vector<std::string>& BlurredImageNames() {
+  static const std::vector<std::string> names = {"blox.jpg", "left.jpg"};
+  return names;
+}
+
 absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options) {
-  std::vector<ModelImage> models;
-  const size_t model_count = options.quick ? kQuickModels : CatalogueImageNames().size();
-  for (size_t i = 0; i < model_count; ++i) {
-    const std::string& file = CatalogueImageNames()[i];
-    absl::StatusOr<cv::Mat> gray = ReadGray(options.opencv_data / file);
-    if (!gray.ok()) return gray.status();
-    const double f = static_cast<double>(kModelLongSide) / std::max(gray->cols, gray->rows);
-    const cv::Size size(static_cast<int>(std::lround(gray->cols * f)),
-                        static_cast<int>(std::lround(gray->rows * f)));
-    models.push_back({std::filesystem::path(file).stem().string(), Resize(*gray, size)});
-  }
-  std::vector<cv::Mat> clutter;
-  for (const std::string& file : ClutterImageNames()) {
-    absl::StatusOr<cv::Mat> gray = ReadGray(options.opencv_data / file);
-    if (!gray.ok()) return gray.status();
-    clutter.push_back(*std::move(gray));
-  }
+  absl::StatusOr<std::vector<ModelImage>> models = LoadCatalogue(options);
+  if (!models.ok()) return models.status();
+  absl::StatusOr<std::vector<cv::Mat>> clutter = LoadClutter(options);
+  if (!clutter.ok()) return clutter.status();
 
   Suite suite;
   suite.name = "synthetic";
   suite.threshold_px = kThresholdPx;
-  const int n = static_cast<int>(models.size());
-  Generator gen(options, std::move(models), std::move(clutter));
+  const int n = static_cast<int>(models->size());
+  Generator gen(options, *std::move(models), *std::move(clutter));
   const int per_condition = options.quick ? kQuickScenesPerCondition : n;
   auto singles = [&](const std::string& condition, double scale, double degrees, double gain,
                      double occlusion, int cells_lo, int cells_hi) {
@@ -416,6 +531,14 @@ absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options) {
     for (int d = 0; d < 360; d += kRotationStepDeg) rotations.push_back(d);
   }
   for (int d : rotations) singles(absl::StrCat("rotation_", d), kBaseScale, d, 1, 0, 2, 3);
+
+  const std::vector<int> tilts =
+      options.quick ? std::vector<int>(kQuickTiltsDeg.begin(), kQuickTiltsDeg.end())
+                    : std::vector<int>(kTiltsDeg.begin(), kTiltsDeg.end());
+  for (int d : tilts) {
+    const std::string condition = absl::StrCat("tilt_", d);
+    for (int i = 0; i < per_condition; ++i) suite.scenes.push_back(gen.Tilted(condition, i, d));
+  }
 
   const std::vector<double> gains =
       options.quick ? std::vector<double>(kQuickGains.begin(), kQuickGains.end())
@@ -442,6 +565,87 @@ absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options) {
   const int empty = options.quick ? kQuickScenesPerCondition : kNoObjectScenes;
   for (int i = 0; i < empty; ++i) suite.scenes.push_back(gen.Empty("no_object", i));
 
+  suite.models = gen.TakeModels();
+  return suite;
+}
+
+absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options) {
+  // Each drawn object from its own generator, so none depends on another or on the scenes.
+  auto object_rng = [&](int k) { return SceneRng(options.seed, "low_texture-object", k); };
+  auto blurred = [&](int k) -> absl::StatusOr<ModelImage> {
+    absl::StatusOr<ModelImage> photo = LoadModel(options, BlurredImageNames()[k]);
+    if (!photo.ok()) return photo.status();
+    photo->name = "blurred_" + photo->name;
+    cv::GaussianBlur(photo->gray, photo->gray, cv::Size(), kBlurSigma);
+    return photo;
+  };
+  absl::StatusOr<ModelImage> blurred0 = blurred(0);
+  if (!blurred0.ok()) return blurred0.status();
+  absl::StatusOr<ModelImage> blurred1 = blurred(1);
+  if (!blurred1.ok()) return blurred1.status();
+  auto stars = [&](int k, int count) {
+    std::mt19937 rng = object_rng(k);
+    return StarField(kLowTextureSize, count, rng);
+  };
+  auto blobs = [&](int k, int count) {
+    std::mt19937 rng = object_rng(k);
+    return SoftBlobs(kLowTextureSize, count, rng);
+  };
+  // Kinds alternate so quick mode's first scenes show two different ones.
+  std::vector<ModelImage> models = {
+      {"stars_sparse", stars(0, 250)}, *std::move(blurred0), {"blobs_few", blobs(2, 20)},
+      {"stars_dense", stars(3, 600)},  *std::move(blurred1), {"blobs_many", blobs(5, 40)},
+  };
+  const int low_texture = static_cast<int>(models.size());
+  absl::StatusOr<std::vector<ModelImage>> catalogue = LoadCatalogue(options);
+  if (!catalogue.ok()) return catalogue.status();
+  for (ModelImage& m : *catalogue) models.push_back(std::move(m));
+  absl::StatusOr<std::vector<cv::Mat>> clutter = LoadClutter(options);
+  if (!clutter.ok()) return clutter.status();
+
+  Suite suite;
+  suite.name = "low_texture";
+  suite.threshold_px = kThresholdPx;
+  Generator gen(options, std::move(models), *std::move(clutter));
+  const int scenes = options.quick ? kQuickLowTextureScenes : low_texture;
+  for (int i = 0; i < scenes; ++i) suite.scenes.push_back(gen.Turned("low_texture", i, i));
+  suite.models = gen.TakeModels();
+  return suite;
+}
+
+absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options) {
+  // Pair i: A is catalogue picture 2i, B is A with a band of picture 2i + 1. No picture serves two
+  // pairs, so the only shared content in the catalogue is within a pair.
+  const int pairs = options.quick ? kQuickLookalikePairs : kLookalikePairs;
+  std::vector<ModelImage> models;
+  std::vector<std::string> notes;  // per model: what it shares with its twin, for scene names
+  for (int i = 0; i < pairs; ++i) {
+    absl::StatusOr<ModelImage> p = LoadModel(options, CatalogueImageNames()[2 * i]);
+    if (!p.ok()) return p.status();
+    absl::StatusOr<ModelImage> q = LoadModel(options, CatalogueImageNames()[2 * i + 1]);
+    if (!q.ok()) return q.status();
+    const double shared = kSharedFractions[i % kSharedFractions.size()];
+    std::mt19937 rng = SceneRng(options.seed, "lookalikes-side", i);
+    const Side side = static_cast<Side>(UniformInt(rng, 0, 3));
+    const std::string a = p->name + "_A", b = p->name + "_B";
+    const int percent = static_cast<int>(std::lround(100 * shared));
+    notes.push_back(absl::StrFormat(" (%d%% shared with %s)", percent, b));
+    notes.push_back(
+        absl::StrFormat(" (%d%% shared with %s, the rest from %s)", percent, a, q->name));
+    models.push_back({a, p->gray});
+    models.push_back({b, LookalikeVariant(p->gray, q->gray, shared, side)});
+  }
+  absl::StatusOr<std::vector<cv::Mat>> clutter = LoadClutter(options);
+  if (!clutter.ok()) return clutter.status();
+
+  Suite suite;
+  suite.name = "lookalikes";
+  suite.threshold_px = kThresholdPx;
+  Generator gen(options, std::move(models), *std::move(clutter));
+  for (int i = 0; i < 2 * pairs; ++i) {
+    suite.scenes.push_back(gen.Turned("lookalikes", i, i));
+    suite.scenes.back().name += notes[i];
+  }
   suite.models = gen.TakeModels();
   return suite;
 }

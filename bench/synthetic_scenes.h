@@ -1,7 +1,8 @@
 // Synthetic planar scenes with exact homographies: real textured pictures from Debian's opencv-doc
 // warped into cluttered backgrounds built from other real pictures, under one controlled change per
-// condition (scale, rotation, illumination, occlusion, clutter, several objects, no object).
-// Everything is drawn from std::mt19937 seeded from a constant, so every run sees the same pixels.
+// condition (scale, rotation, out-of-plane tilt, illumination, occlusion, clutter, several objects,
+// no object), plus suites of hard catalogues (low-texture objects, look-alike pairs). Everything
+// is drawn from std::mt19937 seeded from a constant, so every run sees the same pixels.
 #ifndef RECOGNITION_BENCH_SYNTHETIC_SCENES_H_
 #define RECOGNITION_BENCH_SYNTHETIC_SCENES_H_
 
@@ -29,10 +30,26 @@ struct SyntheticOptions {
 const std::vector<std::string>& CatalogueImageNames();
 const std::vector<std::string>& ClutterImageNames();
 
+// Photos that are neither catalogue nor clutter pictures (nor near-duplicates of one), blurred into
+// low-texture objects.
+const std::vector<std::string>& BlurredImageNames();
+
 // The synthetic suite: models resized so their longer side is 400 px, scenes about 640x480 (larger
 // where an upscaled object would not fit), correctness threshold 5 px. NOT_FOUND if a picture is
-// missing.
+// missing. Besides the in-plane conditions, `tilt_<deg>` views each object from a pinhole camera
+// turned out of the object's plane.
 absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options);
+
+// "low_texture": objects with few corners (star fields, soft blobs, heavily blurred photos), each
+// shown once at scale 0.8, turned at random, in clutter, against a catalogue of those objects plus
+// the synthetic suite's, so false positives against textured objects count too. Threshold 5 px.
+absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options);
+
+// "lookalikes": pairs of catalogue objects where B is A with a band of another picture over 25 to
+// 75 % of it, like flavour variants of one brand. Each scene shows exactly one object of a pair,
+// at scale 0.8, turned at random, in clutter; reporting its twin is a false positive.
+// Threshold 5 px.
+absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options);
 
 }  // namespace bench
 

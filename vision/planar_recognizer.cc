@@ -138,6 +138,10 @@ struct PlanarCatalogue::Index {
   std::unique_ptr<cv::flann::Index> flann;   // null when the catalogue has no features
 };
 
+std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_keypoints) {
+  return ScaleSpace(gray).DetectCorners(max_keypoints, kSupport);
+}
+
 PlanarOptions PaperOptions() {
   PlanarOptions o;
   o.descriptor = DescriptorKind::kMagnitude;

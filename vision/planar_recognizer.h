@@ -15,6 +15,7 @@
 #include "absl/status/statusor.h"
 #include "vision/homography.h"
 #include "vision/planar_model.h"
+#include "vision/scale_space.h"
 
 namespace vision {
 
@@ -39,6 +40,11 @@ struct PlanarOptions {
 
 // Kim and Kweon as published: Zernike magnitudes and LMedS.
 PlanarOptions PaperOptions();
+
+// The interest points the recogniser describes in `gray` (CV_8UC1), strongest first, at most
+// `max_keypoints` (options.max_model_features when learning, max_scene_features in a scene). For
+// evaluation: recog-bench repeatability.
+std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_keypoints);
 
 // Polled inside long loops; returning true aborts the call with CANCELLED.
 using StopRequested = std::function<bool()>;
