@@ -116,7 +116,7 @@ absl::StatusOr<Suite> LoadGrafSuite(const fs::path& opencv_data, double threshol
   Suite suite;
   suite.name = "graf";
   suite.threshold_px = threshold_px;
-  suite.models.push_back({"graf/graf1.png", *std::move(model)});
+  suite.models.push_back({"graf/graf1.png", *std::move(model), kTuningSplit});
   suite.scenes.push_back({"graf_1to3", "graf_1to3", *std::move(scene), {{0, cv::Matx33d(h)}}});
   return suite;
 }

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -15,9 +16,15 @@
 
 namespace bench {
 
+// Which half of the evaluation objects defaults may be chosen on (docs/results.md): tuning objects
+// only; figures are reported on both, and the test half is the one that counts.
+inline constexpr std::string_view kTuningSplit = "tuning";
+inline constexpr std::string_view kTestSplit = "test";
+
 struct ModelImage {
   std::string name;
   cv::Mat gray;  // CV_8UC1, the frontal view a recogniser learns from
+  std::string_view split = kTestSplit;
 };
 
 // One catalogue object shown in a scene.
@@ -39,6 +46,10 @@ struct Suite {
   std::vector<ModelImage> models;
   std::vector<Scene> scenes;
   double threshold_px = 5;  // a detection is correct if its mean corner error is below this
+  // A catalogue-scaling run: the same scenes against a catalogue grown with distractors, reported
+  // apart (not in the overall figures), by the pipelines named here only.
+  bool catalogue_scaling = false;
+  std::vector<std::string> pipelines;  // empty: every pipeline
 };
 
 // A folder in the Oxford VGG layout: img1.<ext> is the model, img2..imgN.<ext> the scenes, H1to<k>p

@@ -21,6 +21,40 @@ cv::Point2d Map(const cv::Matx33d& h, double x, double y) {
 
 }  // namespace
 
+void ScoreCalibration::Add(double score, bool right) {
+  if (!std::isfinite(score)) return;
+  const int b = std::clamp(static_cast<int>(score * kBins), 0, kBins - 1);
+  ++count[b];
+  correct[b] += right ? 1 : 0;
+  score_sum[b] += score;
+}
+
+void ScoreCalibration::Add(const ScoreCalibration& o) {
+  for (int b = 0; b < kBins; ++b) {
+    count[b] += o.count[b];
+    correct[b] += o.correct[b];
+    score_sum[b] += o.score_sum[b];
+  }
+}
+
+int ScoreCalibration::total() const {
+  int n = 0;
+  for (int c : count) n += c;
+  return n;
+}
+
+double ScoreCalibration::precision(int b) const { return Ratio(correct[b], count[b]); }
+
+double ScoreCalibration::expected_calibration_error() const {
+  const int n = total();
+  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
+  double ece = 0;
+  for (int b = 0; b < kBins; ++b) {
+    if (count[b] > 0) ece += count[b] * std::abs(precision(b) - score_sum[b] / count[b]) / n;
+  }
+  return ece;
+}
+
 void Tally::Add(const Tally& o) {
   scenes += o.scenes;
   objects += o.objects;
@@ -40,9 +74,19 @@ void Tally::Add(const Tally& o) {
   stage_sum.verify_ms += o.stage_sum.verify_ms;
   for (const auto& [name, n] : o.misses_by_model) misses_by_model[name] += n;
   for (const auto& [name, n] : o.false_positives_by_model) false_positives_by_model[name] += n;
+  for (const auto& [split, n] : o.objects_by_split) objects_by_split[split] += n;
+  for (const auto& [split, n] : o.recognised_by_split) recognised_by_split[split] += n;
+  calibration.Add(o.calibration);
 }
 
 double Tally::recognition_rate() const { return Ratio(recognised, objects); }
+double Tally::recognition_rate(std::string_view split) const {
+  const std::string key(split);
+  const auto shown = objects_by_split.find(key);
+  const auto found = recognised_by_split.find(key);
+  return Ratio(found == recognised_by_split.end() ? 0 : found->second,
+               shown == objects_by_split.end() ? 0 : shown->second);
+}
 double Tally::false_positive_rate() const {
   return Ratio(false_positives, static_cast<double>(absent_decisions));
 }
@@ -94,6 +138,8 @@ Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& reco
   for (const PlacedObject& object : scene.objects) {
     shown.insert(object.model);
     ++t.objects;
+    const std::string split(suite.models.at(object.model).split);
+    ++t.objects_by_split[split];
     double best = std::numeric_limits<double>::infinity();
     int instances = 0;
     for (const Detection& d : recognition.present) {
@@ -105,12 +151,26 @@ Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& reco
     if (instances > 0) t.extra_instances += instances - 1;
     if (best < suite.threshold_px) {
       ++t.recognised;
+      ++t.recognised_by_split[split];
       t.corner_error_sum += best;
       continue;
     }
     if (instances > 0) ++t.wrong_pose;
     ++t.misses_by_model[suite.models[object.model].name];
   }
+  // A hypothesis is right when it places a shown object within the threshold.
+  auto right = [&](const Detection& d) {
+    for (const PlacedObject& object : scene.objects) {
+      if (object.model == d.model &&
+          MeanCornerError(d.homography, object.homography,
+                          suite.models.at(d.model).gray.size()) < suite.threshold_px) {
+        return true;
+      }
+    }
+    return false;
+  };
+  for (const Detection& d : recognition.present) t.calibration.Add(d.score, right(d));
+  for (const Detection& d : recognition.rejected) t.calibration.Add(d.score, right(d));
   std::set<int> reported_absent, plausible_absent;
   for (const Detection& d : recognition.present) {
     if (shown.contains(d.model)) continue;

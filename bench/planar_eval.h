@@ -17,6 +17,7 @@
 #ifndef RECOGNITION_BENCH_PLANAR_EVAL_H_
 #define RECOGNITION_BENCH_PLANAR_EVAL_H_
 
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -28,6 +29,23 @@
 #include "bench/planar_pipeline.h"
 
 namespace bench {
+
+// Reliability of a pipeline's score: its hypotheses (present or judged absent) binned by score,
+// with how many in each bin were right (a shown object, within the suite's corner threshold).
+struct ScoreCalibration {
+  static constexpr int kBins = 10;  // [0, 0.1), ..., [0.9, 1]
+  std::array<int, kBins> count{};
+  std::array<int, kBins> correct{};
+  std::array<double, kBins> score_sum{};
+
+  void Add(double score, bool right);
+  void Add(const ScoreCalibration& other);
+  int total() const;
+  // Precision (fraction right) of bin b; NaN when empty.
+  double precision(int b) const;
+  // Expected calibration error: sum over bins of n_b / n |precision_b - mean score_b|; NaN if empty.
+  double expected_calibration_error() const;
+};
 
 struct Tally {
   int scenes = 0;
@@ -50,10 +68,15 @@ struct Tally {
   // By model name, for diagnosis: which objects are missed, which are imagined.
   std::map<std::string, int> misses_by_model;
   std::map<std::string, int> false_positives_by_model;
+  // Shown objects and recognised ones by the model's split (kTuningSplit, kTestSplit).
+  std::map<std::string, int> objects_by_split;
+  std::map<std::string, int> recognised_by_split;
+  ScoreCalibration calibration;
 
   void Add(const Tally& other);
 
   double recognition_rate() const;
+  double recognition_rate(std::string_view split) const;
   double false_positive_rate() const;
   double plausible_false_positive_rate() const;
   double scene_false_positive_rate() const;

@@ -3,6 +3,7 @@
 #ifndef RECOGNITION_BENCH_PLANAR_PIPELINE_H_
 #define RECOGNITION_BENCH_PLANAR_PIPELINE_H_
 
+#include <cmath>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -15,11 +16,12 @@
 
 namespace bench {
 
-// One object the pipeline decided is present.
+// One object hypothesis: present, or judged absent (then with a homography still).
 struct Detection {
   int model = -1;          // index into the learned models
   cv::Matx33d homography;  // model pixels -> scene pixels
   int inliers = 0;
+  double score = NAN;      // the pipeline's confidence in [0, 1], NaN when it gives none
 };
 
 // Stage times as the pipeline reports them, milliseconds; the bench times the whole call itself.
@@ -31,6 +33,8 @@ struct StageTimes {
 
 struct Recognition {
   std::vector<Detection> present;
+  // Hypotheses with a homography that the pipeline judged absent, for score calibration.
+  std::vector<Detection> rejected;
   StageTimes stages;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "bench/json_writer.h"
 #include "bench/sift_pipeline.h"
@@ -12,6 +13,7 @@ namespace bench {
 namespace {
 
 constexpr const char* kPeer = "sift";
+constexpr const char* kOurs = "ours";
 
 std::string Percent(double v) {
   return std::isfinite(v) ? absl::StrFormat("%5.1f%%", 100 * v) : "    -";
@@ -40,6 +42,7 @@ void WriteTally(JsonWriter& json, const Tally& t) {
       .IntField("plausible_false_positives", t.plausible_false_positives)
       .IntField("absent_decisions", t.absent_decisions)
       .IntField("extra_instances", t.extra_instances)
+      .NumberField("score_ece", t.calibration.expected_calibration_error())
       .BeginObject("stage_ms_per_image")
       .NumberField("features", Quotient(t.stage_sum.features_ms, t.scenes))
       .NumberField("match", Quotient(t.stage_sum.match_ms, t.scenes))
@@ -83,6 +86,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   }
   out << header << "\n" << std::string(header.size(), '-') << "\n";
   for (const ConditionResult& c : r.conditions) {
+    if (c.catalogue_scaling) continue;
     const Tally& any = c.by_pipeline.begin()->second;
     std::string line =
         absl::StrFormat("%-20s %-13s %4d %4d", c.name, c.suite, any.scenes, any.objects);
@@ -133,6 +137,42 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
                            Quotient(t.ms_per_image(), peer.ms_per_image()),
                            Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()));
   }
+
+  out << "\nSplits (recognition rate; defaults are chosen on the tuning objects only)\n";
+  for (std::string_view split : {kTuningSplit, kTestSplit}) {
+    out << absl::StrFormat("%-28s", split);
+    for (const std::string& p : r.pipelines) {
+      out << absl::StrFormat("%15s", Percent(r.overall.at(p).recognition_rate(split)));
+    }
+    out << "\n";
+  }
+
+  const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
+  out << absl::StrFormat(
+      "\nScore calibration (%s; every hypothesis with a homography): ECE %.3f\n", kOurs,
+      calibration.expected_calibration_error());
+  out << absl::StrFormat("%-12s %8s %10s %11s\n", "score", "n", "precision", "mean score");
+  for (int b = 0; b < ScoreCalibration::kBins; ++b) {
+    out << absl::StrFormat("[%.1f, %.1f%c %8d %10s %11s\n", 0.1 * b, 0.1 * (b + 1),
+                           b + 1 == ScoreCalibration::kBins ? ']' : ')', calibration.count[b],
+                           Percent(calibration.precision(b)),
+                           Fixed(Quotient(calibration.score_sum[b], calibration.count[b]), 1, 3));
+  }
+
+  bool scaling_header = false;
+  for (const ConditionResult& c : r.conditions) {
+    if (!c.catalogue_scaling) continue;
+    if (!scaling_header) {
+      out << "\nCatalogue scaling (the same scenes; catalogue grown with distractors)\n";
+      scaling_header = true;
+    }
+    out << absl::StrFormat("%5d objects", c.catalogue_size);
+    for (const auto& [p, t] : c.by_pipeline) {
+      out << absl::StrFormat("  %s %s fp %d/%d %.1f ms", p, Percent(t.recognition_rate()),
+                             t.false_positives, t.absent_decisions, t.ms_per_image());
+    }
+    out << "\n";
+  }
   for (const std::string& note : r.notes) out << "note: " << note << "\n";
 }
 
@@ -146,6 +186,7 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
 
   json.BeginObject("conditions");
   for (const ConditionResult& c : r.conditions) {
+    if (c.catalogue_scaling) continue;
     json.BeginObject(c.name);
     for (const std::string& p : r.pipelines)
       json.NumberField(p, c.by_pipeline.at(p).recognition_rate());
@@ -166,8 +207,51 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
   }
   json.EndObject();
 
+  json.BeginObject("splits");
+  for (std::string_view split : {kTuningSplit, kTestSplit}) {
+    json.BeginObject(split);
+    for (const std::string& p : r.pipelines) {
+      json.NumberField(p, r.overall.at(p).recognition_rate(split));
+    }
+    json.EndObject();
+  }
+  json.EndObject();
+
+  const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
+  json.BeginObject("calibration")
+      .StringField("pipeline", kOurs)
+      .NumberField("ece", calibration.expected_calibration_error())
+      .BeginArray("bins");
+  for (int b = 0; b < ScoreCalibration::kBins; ++b) {
+    json.BeginObject()
+        .NumberField("score_lo", 0.1 * b)
+        .NumberField("score_hi", 0.1 * (b + 1))
+        .NumberField("precision", calibration.precision(b))
+        .NumberField("mean_score", Quotient(calibration.score_sum[b], calibration.count[b]))
+        .IntField("n", calibration.count[b])
+        .EndObject();
+  }
+  json.EndArray().EndObject();
+
+  // Keyed by catalogue size: ours' rate and time, and each pipeline's under its name.
+  json.BeginObject("catalogue_scaling");
+  for (const ConditionResult& c : r.conditions) {
+    if (!c.catalogue_scaling) continue;
+    json.BeginObject(absl::StrCat(c.catalogue_size));
+    if (c.by_pipeline.contains(kOurs)) {
+      const Tally& ours = c.by_pipeline.at(kOurs);
+      json.NumberField("rate", ours.recognition_rate())
+          .NumberField("ms_per_image", ours.ms_per_image())
+          .NumberField("false_positive_rate", ours.false_positive_rate());
+    }
+    for (const auto& [p, t] : c.by_pipeline) WriteTally(json.Key(p), t);
+    json.EndObject();
+  }
+  json.EndObject();
+
   json.BeginObject("condition_details");
   for (const ConditionResult& c : r.conditions) {
+    if (c.catalogue_scaling) continue;
     json.BeginObject(c.name)
         .StringField("suite", c.suite)
         .NumberField("threshold_px", c.threshold_px);

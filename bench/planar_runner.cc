@@ -12,6 +12,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "bench/distractors.h"
 #include "bench/planar_dataset.h"
 #include "bench/sift_pipeline.h"
 #include "bench/synthetic_scenes.h"
@@ -69,6 +70,28 @@ std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchO
   });
   loaders.emplace_back("low_texture", [synthetic] { return MakeLowTextureSuite(synthetic); });
   loaders.emplace_back("lookalikes", [synthetic] { return MakeLookalikeSuite(synthetic); });
+  // Catalogue scaling, by ours and the fair peer only (the others add nothing to the question and
+  // sift_per_model would query every model's descriptors per scene). Distractors are made once.
+  const std::vector<int> sizes = options.quick ? std::vector<int>(kQuickCatalogueSizes.begin(),
+                                                                  kQuickCatalogueSizes.end())
+                                               : std::vector<int>(kCatalogueSizes.begin(),
+                                                                  kCatalogueSizes.end());
+  auto distractors = std::make_shared<absl::StatusOr<std::vector<ModelImage>>>(
+      absl::UnknownError("not made yet"));
+  for (int size : sizes) {
+    loaders.emplace_back(
+        absl::StrCat("catalogue_", size),
+        [synthetic, size, largest = sizes.back(), distractors]() -> absl::StatusOr<Suite> {
+          if (absl::IsUnknown(distractors->status())) {
+            *distractors = MakeDistractors(synthetic.opencv_data, largest);
+          }
+          if (!distractors->ok()) return distractors->status();
+          absl::StatusOr<std::vector<Suite>> suites = MakeCatalogueScalingSuites(
+              synthetic, **distractors, {size}, {"ours", "sift"});
+          if (!suites.ok()) return suites.status();
+          return std::move(suites->front());
+        });
+  }
   return loaders;
 }
 
@@ -109,6 +132,7 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
 std::string OneLine(const ConditionResult& c, const std::vector<std::string>& order) {
   std::string line = absl::StrFormat("%-14s %-22s", c.suite, c.name);
   for (const std::string& p : order) {
+    if (!c.by_pipeline.contains(p)) continue;
     const Tally& t = c.by_pipeline.at(p);
     line += absl::StrFormat("  %s %d/%d fp %d %.0f ms", p, t.recognised, t.objects,
                             t.false_positives, t.ms_per_image());
@@ -137,7 +161,15 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
     result.suites_run.push_back(suite->name);
     progress << absl::StrFormat("[planar] %s: learning %d models, %d scenes\n", suite->name,
                                 suite->models.size(), suite->scenes.size());
+    std::vector<PlanarPipeline*> running;
     for (const auto& p : pipelines) {
+      if (suite->pipelines.empty() ||
+          std::find(suite->pipelines.begin(), suite->pipelines.end(), p->name()) !=
+              suite->pipelines.end()) {
+        running.push_back(p.get());
+      }
+    }
+    for (PlanarPipeline* p : running) {
       cv::theRNG() = cv::RNG(kLearnSeed);
       for (const std::string& failure : p->Learn(suite->models)) {
         result.notes.push_back(absl::StrCat(std::string(p->name()), " could not learn ", failure));
@@ -151,7 +183,7 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
       const Scene& largest = *std::max_element(
           suite->scenes.begin(), suite->scenes.end(),
           [](const Scene& a, const Scene& b) { return a.gray.total() < b.gray.total(); });
-      for (const auto& p : pipelines) p->Recognize(largest.gray).IgnoreError();
+      for (PlanarPipeline* p : running) p->Recognize(largest.gray).IgnoreError();
     }
 
     ConditionResult* current = nullptr;
@@ -164,11 +196,13 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
       if (current == nullptr || current->name != scene.condition) {
         if (progress_is_tty) progress << "\r\033[K";
         finish_condition();
-        result.conditions.push_back({scene.condition, suite->name, suite->threshold_px, {}});
+        result.conditions.push_back({scene.condition, suite->name, suite->threshold_px,
+                                     suite->catalogue_scaling,
+                                     static_cast<int>(suite->models.size()), {}});
         current = &result.conditions.back();
       }
       std::string status = absl::StrFormat("[%d/%d] %s", i + 1, suite->scenes.size(), scene.name);
-      for (const auto& p : pipelines) {
+      for (PlanarPipeline* p : running) {
         const std::string pipeline(p->name());
         const double cpu_start = ProcessCpuMs();
         const auto start = Clock::now();
@@ -184,7 +218,7 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
         }
         const Tally t = ScoreScene(*suite, scene, *recognition, ms, cpu_ms);
         current->by_pipeline[pipeline].Add(t);
-        result.overall[pipeline].Add(t);
+        if (!suite->catalogue_scaling) result.overall[pipeline].Add(t);
         status +=
             absl::StrFormat("  %s %d/%d%s", pipeline, t.recognised, t.objects,
                             t.false_positives > 0 ? absl::StrCat(" fp", t.false_positives) : "");

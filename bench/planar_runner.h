@@ -3,6 +3,7 @@
 #ifndef RECOGNITION_BENCH_PLANAR_RUNNER_H_
 #define RECOGNITION_BENCH_PLANAR_RUNNER_H_
 
+#include <array>
 #include <filesystem>
 #include <map>
 #include <ostream>
@@ -31,10 +32,16 @@ inline constexpr double kBoxThresholdPx = 5;
 inline constexpr double kIguazuThresholdPx = 5;
 inline constexpr double kOxfordThresholdPx = 10;
 
+// Catalogue sizes of the scaling runs (synthetic catalogue plus distractors).
+inline constexpr std::array kCatalogueSizes = {20, 200, 1000};
+inline constexpr std::array kQuickCatalogueSizes = {6, 60};
+
 struct ConditionResult {
   std::string name;
   std::string suite;
   double threshold_px = 0;
+  bool catalogue_scaling = false;  // reported apart; not in `overall`
+  int catalogue_size = 0;
   std::map<std::string, Tally> by_pipeline;
 };
 

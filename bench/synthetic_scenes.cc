@@ -439,6 +439,7 @@ absl::StatusOr<std::vector<ModelImage>> LoadCatalogue(const SyntheticOptions& op
   for (size_t i = 0; i < model_count; ++i) {
     absl::StatusOr<ModelImage> model = LoadModel(options, CatalogueImageNames()[i]);
     if (!model.ok()) return model.status();
+    model->split = i % 2 == 0 ? kTuningSplit : kTestSplit;
     models.push_back(*std::move(model));
   }
   return models;
@@ -592,9 +593,14 @@ absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options) {
     return SoftBlobs(kLowTextureSize, count, rng);
   };
   // Kinds alternate so quick mode's first scenes show two different ones.
+  blurred0->split = kTuningSplit;
   std::vector<ModelImage> models = {
-      {"stars_sparse", stars(0, 250)}, *std::move(blurred0), {"blobs_few", blobs(2, 20)},
-      {"stars_dense", stars(3, 600)},  *std::move(blurred1), {"blobs_many", blobs(5, 40)},
+      {"stars_sparse", stars(0, 250), kTuningSplit},
+      *std::move(blurred0),
+      {"blobs_few", blobs(2, 20), kTuningSplit},
+      {"stars_dense", stars(3, 600)},
+      *std::move(blurred1),
+      {"blobs_many", blobs(5, 40)},
   };
   const int low_texture = static_cast<int>(models.size());
   absl::StatusOr<std::vector<ModelImage>> catalogue = LoadCatalogue(options);
@@ -632,8 +638,10 @@ absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options) {
     notes.push_back(absl::StrFormat(" (%d%% shared with %s)", percent, b));
     notes.push_back(
         absl::StrFormat(" (%d%% shared with %s, the rest from %s)", percent, a, q->name));
-    models.push_back({a, p->gray});
-    models.push_back({b, LookalikeVariant(p->gray, q->gray, shared, side)});
+    // Pairs alternate between the halves (each pair's A picture is an even catalogue index).
+    const std::string_view split = i % 2 == 0 ? kTuningSplit : kTestSplit;
+    models.push_back({a, p->gray, split});
+    models.push_back({b, LookalikeVariant(p->gray, q->gray, shared, side), split});
   }
   absl::StatusOr<std::vector<cv::Mat>> clutter = LoadClutter(options);
   if (!clutter.ok()) return clutter.status();
@@ -648,6 +656,41 @@ absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options) {
   }
   suite.models = gen.TakeModels();
   return suite;
+}
+
+absl::StatusOr<std::vector<Suite>> MakeCatalogueScalingSuites(
+    const SyntheticOptions& options, const std::vector<ModelImage>& distractors,
+    const std::vector<int>& sizes, const std::vector<std::string>& pipelines) {
+  absl::StatusOr<std::vector<ModelImage>> models = LoadCatalogue(options);
+  if (!models.ok()) return models.status();
+  absl::StatusOr<std::vector<cv::Mat>> clutter = LoadClutter(options);
+  if (!clutter.ok()) return clutter.status();
+  const int objects = static_cast<int>(models->size());
+  Generator gen(options, *std::move(models), *std::move(clutter));
+  std::vector<Scene> scenes;
+  for (int i = 0; i < objects; ++i) scenes.push_back(gen.Turned("catalogue", i, i));
+  for (int i = 0; i < objects; ++i) scenes.push_back(gen.Empty("catalogue-empty", i));
+  const std::vector<ModelImage> catalogue = gen.TakeModels();
+  std::vector<Suite> suites;
+  for (int size : sizes) {
+    if (size < objects || size - objects > static_cast<int>(distractors.size())) {
+      return absl::InvalidArgumentError(absl::StrCat("catalogue of ", size, " needs ", objects,
+                                                     " objects and ", size - objects,
+                                                     " distractors; have ", distractors.size()));
+    }
+    Suite suite;
+    suite.name = absl::StrCat("catalogue_", size);
+    suite.threshold_px = kThresholdPx;
+    suite.catalogue_scaling = true;
+    suite.pipelines = pipelines;
+    suite.models = catalogue;
+    suite.models.insert(suite.models.end(), distractors.begin(),
+                        distractors.begin() + (size - objects));
+    suite.scenes = scenes;
+    for (Scene& scene : suite.scenes) scene.condition = suite.name;
+    suites.push_back(std::move(suite));
+  }
+  return suites;
 }
 
 }  // namespace bench

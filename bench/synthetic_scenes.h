@@ -51,6 +51,14 @@ absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options);
 // Threshold 5 px.
 absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options);
 
+// "catalogue_<n>" for each n in `sizes` (each >= the synthetic catalogue's size): the same scenes,
+// each synthetic catalogue object once at scale 0.8, turned at random, in clutter, and as many
+// no-object scenes, against the synthetic catalogue followed by the first n - 20 `distractors`
+// (bench/distractors.h). Only `pipelines` run them. Threshold 5 px.
+absl::StatusOr<std::vector<Suite>> MakeCatalogueScalingSuites(
+    const SyntheticOptions& options, const std::vector<ModelImage>& distractors,
+    const std::vector<int>& sizes, const std::vector<std::string>& pipelines);
+
 }  // namespace bench
 
 #endif  // RECOGNITION_BENCH_SYNTHETIC_SCENES_H_

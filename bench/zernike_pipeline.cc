@@ -44,12 +44,13 @@ class ZernikePipeline : public PlanarPipeline {
     Recognition out;
     out.stages = {result->timings.features_ms, result->timings.match_ms, result->timings.verify_ms};
     for (const vision::PlanarDetection& d : result->detections) {
-      if (!d.present) continue;
+      if (!d.present && d.inliers == 0) continue;  // no hypothesis at all
       Detection det;
       det.model = entry_model_.at(d.entry);
       det.homography = cv::Matx33d(d.homography.data());
       det.inliers = d.inliers;
-      out.present.push_back(det);
+      det.score = d.score;
+      (d.present ? out.present : out.rejected).push_back(det);
     }
     return out;
   }
