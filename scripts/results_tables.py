@@ -46,6 +46,38 @@ def main(path):
         print(f"| {name} | " + " | ".join(cells) +
               f" | {detail['ours']['ms_per_image']:.1f} | {detail['sift']['ms_per_image']:.1f} |")
 
+    if "splits" in result:
+        print()
+        print("| split | " + " | ".join(pipelines) + " |")
+        print("|---|" + "---|" * len(pipelines))
+        for split, rates in result["splits"].items():
+            print(f"| {split} | " + " | ".join(pct(rates[p]) for p in pipelines) + " |")
+
+    if "calibration" in result:
+        cal = result["calibration"]
+        print()
+        print(f"Score calibration ({cal['pipeline']}): ECE {cal['ece']:.3f}")
+        print()
+        print("| score | n | precision | mean score |")
+        print("|---|---|---|---|")
+        for b in cal["bins"]:
+            mean = "-" if b["mean_score"] is None else f"{b['mean_score']:.3f}"
+            print(f"| [{b['score_lo']:.1f}, {b['score_hi']:.1f}) | {b['n']} | {pct(b['precision'])} | {mean} |")
+
+    if result.get("catalogue_scaling"):
+        scaling = result["catalogue_scaling"]
+        names = [p for p in pipelines if p in next(iter(scaling.values()))]
+        print()
+        print("| catalogue | " + " | ".join(f"{p} rate | {p} FP | {p} ms | {p} verify ms" for p in names) + " |")
+        print("|---|" + "---|---|---|---|" * len(names))
+        for size, row in scaling.items():
+            cells = []
+            for p in names:
+                t = row[p]
+                cells += [pct(t["recognition_rate"]), f"{100 * t['false_positive_rate']:.2f} %",
+                          f"{t['ms_per_image']:.1f}", f"{t['stage_ms_per_image']['verify']:.1f}"]
+            print(f"| {size} | " + " | ".join(cells) + " |")
+
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
