@@ -57,8 +57,11 @@ absl::StatusOr<std::vector<ModelImage>> MakeDistractors(const fs::path& opencv_d
     if (!gray.ok()) return gray.status();
     AddCrops(*gray, picture, count, &out);
   }
-  AddVideo(opencv_data / "Megamind.avi", 2, count, &out);
-  AddVideo(opencv_data / "tree.avi", 4, count, &out);
+  // Neighbouring frames give near-identical crops. That is harmless here: no scene shows a
+  // distractor, so how distractors resemble each other changes no decision about a shown object.
+  AddVideo(opencv_data / "Megamind.avi", 1, count, &out);
+  AddVideo(opencv_data / "tree.avi", 2, count, &out);
+  AddVideo(opencv_data / "vtest.avi", 25, count, &out);
   if (static_cast<int>(out.size()) < count) {
     return absl::NotFoundError(absl::StrCat("only ", out.size(), " distractor crops in ",
                                             examples.string(), ", ", count, " wanted"));

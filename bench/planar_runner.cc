@@ -83,7 +83,8 @@ std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchO
         absl::StrCat("catalogue_", size),
         [synthetic, size, largest = sizes.back(), distractors]() -> absl::StatusOr<Suite> {
           if (absl::IsUnknown(distractors->status())) {
-            *distractors = MakeDistractors(synthetic.opencv_data, largest);
+            *distractors = MakeDistractors(synthetic.opencv_data,
+                                           largest - SyntheticCatalogueSize(synthetic));
           }
           if (!distractors->ok()) return distractors->status();
           absl::StatusOr<std::vector<Suite>> suites = MakeCatalogueScalingSuites(

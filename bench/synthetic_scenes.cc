@@ -435,8 +435,7 @@ absl::StatusOr<ModelImage> LoadModel(const SyntheticOptions& options, const std:
 // The synthetic catalogue (kQuickModels of it in quick mode).
 absl::StatusOr<std::vector<ModelImage>> LoadCatalogue(const SyntheticOptions& options) {
   std::vector<ModelImage> models;
-  const size_t model_count = options.quick ? kQuickModels : CatalogueImageNames().size();
-  for (size_t i = 0; i < model_count; ++i) {
+  for (int i = 0; i < SyntheticCatalogueSize(options); ++i) {
     absl::StatusOr<ModelImage> model = LoadModel(options, CatalogueImageNames()[i]);
     if (!model.ok()) return model.status();
     model->split = i % 2 == 0 ? kTuningSplit : kTestSplit;
@@ -465,6 +464,10 @@ const std::vector<std::string>& CatalogueImageNames() {
       "leuvenA.jpg",      "chicky_512.png",  "squirrel_cls.jpg", "aloeL.jpg",
       "rubberwhale1.png", "basketball1.png", "sudoku.png",       "ml.png"};
   return names;
+}
+
+int SyntheticCatalogueSize(const SyntheticOptions& options) {
+  return options.quick ? kQuickModels : static_cast<int>(CatalogueImageNames().size());
 }
 
 const std::vector<std::string>& ClutterImageNames() {

@@ -28,6 +28,8 @@ struct SyntheticOptions {
 // content: near-duplicates of catalogue pictures (graf3, aero3, leuvenB, aloeR, rubberwhale2,
 // basketball2, box_in_scene) are in neither list, so a background never shows a catalogue object.
 const std::vector<std::string>& CatalogueImageNames();
+// How many of them the synthetic catalogue holds (fewer in quick mode).
+int SyntheticCatalogueSize(const SyntheticOptions& options);
 const std::vector<std::string>& ClutterImageNames();
 
 // Photos that are neither catalogue nor clutter pictures (nor near-duplicates of one), blurred into
