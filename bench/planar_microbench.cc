@@ -145,6 +145,22 @@ void BM_OursRecognize(benchmark::State& state) { OursRecognize(state, vision::Pl
 void BM_PaperFeatures(benchmark::State& state) { OursFeatures(state, vision::PaperOptions()); }
 void BM_PaperRecognize(benchmark::State& state) { OursRecognize(state, vision::PaperOptions()); }
 
+// Learning box.png, and the interest points alone: the difference is descriptor work, 4/5 of which
+// measures the stability the paper's vote needs (moments at 4 displaced positions).
+void BM_OursLearn(benchmark::State& state) {
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(vision::LearnPlanarModel(Data().model, 0.2));
+  }
+}
+void BM_OursLearnKeypointsOnly(benchmark::State& state) {
+  const int max_points = vision::PlanarOptions{}.max_model_features;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(vision::DetectPlanarKeypoints(Data().model, max_points));
+  }
+}
+
+BENCHMARK(BM_OursLearn)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursLearnKeypointsOnly)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftDetectCompute)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftRecognize)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
