@@ -6,6 +6,7 @@ add_library(recognition_vision STATIC
   scale_space.cc
   homography.cc
   planar_model.cc
+  view_simulation.cc
   planar_recognizer.cc)
 target_include_directories(recognition_vision PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(recognition_vision

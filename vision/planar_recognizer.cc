@@ -13,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "vision/scale_space.h"
+#include "vision/view_simulation.h"
 #include "vision/zernike.h"
 
 namespace vision {
@@ -28,7 +29,9 @@ constexpr double kStabilityOffset = 1.0;
 // Probability of a match given a model the match does not belong to (the paper's epsilon).
 constexpr double kNoMatchProbability = 1e-3;
 constexpr int kFlannTrees = 4;
-constexpr int kFlannChecks = 64;
+// Leaves visited per query. 64 sufficed for frontal models; with simulated views the index holds
+// about 2.5 times more rows and 64 missed one of two identical copies (docs/architecture.md).
+constexpr int kFlannChecks = 128;
 // Neighbours searched per scene feature: the nearest, its copies in other models, and the first
 // that is no copy (Lowe's competitor). A neighbour is a copy of the nearest when the two model
 // features are nearer each other than this fraction of the query's distance to the nearest: the
@@ -36,6 +39,11 @@ constexpr int kFlannChecks = 64;
 constexpr int kNeighbours = 6;
 constexpr double kCopyDistance = 0.5;
 constexpr uint64_t kFlannSeed = 0x2001;
+// Two features of one model show the same point of the object (one from the frontal image, one
+// from a simulated view, or one corner at two levels) when they are at most this far apart:
+// kSamePointPx model pixels, or kSamePointScales times the larger of their scales.
+constexpr double kSamePointPx = 2.0;
+constexpr double kSamePointScales = 0.5;
 static_assert(MagnitudeDescriptorSize(kMaxOrder) == kMagnitudeDescriptorSize);
 static_assert(PhaseDescriptorSize(kMaxOrder) == kPhaseDescriptorSize);
 
@@ -124,6 +132,62 @@ double Log10Choose(int n, int k) {
          std::numbers::ln10;
 }
 
+// Appends the features of `keypoints` (found in `space`) to `model`: descriptors sampled in
+// `space`, positions mapped to model pixels by `to_model`, scales multiplied by `scale_factor`,
+// and each feature's sensitivity (the spread of its descriptor over 5 positions, Kim and Kweon
+// eq. 13). False if `stop` asked.
+bool Describe(const ScaleSpace& space, const std::vector<ScaleKeypoint>& keypoints,
+              const cv::Matx23d& to_model, double scale_factor, const StopRequested& stop,
+              PlanarModel* model, std::vector<float>* sensitivity_magnitude,
+              std::vector<float>* sensitivity_phase) {
+  const double offsets[5][2] = {{0, 0},
+                                {kStabilityOffset, 0},
+                                {-kStabilityOffset, 0},
+                                {0, kStabilityOffset},
+                                {0, -kStabilityOffset}};
+  std::vector<std::complex<float>> z(Basis().size());
+  auto spread = [](const std::array<std::vector<float>, 5>& d) {
+    std::vector<float> mean(d[0].size(), 0);
+    for (const auto& v : d)
+      for (size_t i = 0; i < v.size(); ++i) mean[i] += v[i] / 5;
+    float s = 0;
+    for (const auto& v : d) {
+      const float distance = Distance(v, mean);
+      s += distance * distance / 5;
+    }
+    return std::sqrt(s);
+  };
+  for (const ScaleKeypoint& k : keypoints) {
+    if (model->features.size() % 128 == 127 && stop && stop()) return false;
+    PlanarFeature f;
+    const Point2d p = ApplyAffine(to_model, k.x, k.y);
+    f.x = static_cast<float>(p.x);
+    f.y = static_cast<float>(p.y);
+    f.scale = static_cast<float>(k.sigma * scale_factor);
+    std::array<std::vector<float>, 5> mags, phases;
+    for (int i = 0; i < 5; ++i) {
+      DiskMoments(space, k, offsets[i][0], offsets[i][1], z);
+      MagnitudeDescriptor(z, Basis(), &mags[i]);
+      PhaseDescriptor(z, Basis(), &phases[i]);
+    }
+    sensitivity_magnitude->push_back(spread(mags));
+    sensitivity_phase->push_back(spread(phases));
+    f.magnitude_descriptor = std::move(mags[0]);
+    f.phase_descriptor = std::move(phases[0]);
+    model->features.push_back(std::move(f));
+  }
+  return true;
+}
+
+// Whether two features of one model (entry, feature) show the same point of the object.
+bool SamePoint(const PlanarCatalogue& catalogue, std::pair<int, int> a, std::pair<int, int> b) {
+  const std::vector<PlanarFeature>& features = catalogue.entries()[a.first].model->features;
+  const PlanarFeature& fa = features[a.second];
+  const PlanarFeature& fb = features[b.second];
+  return std::hypot(fa.x - fb.x, fa.y - fb.y) <=
+         std::max(kSamePointPx, kSamePointScales * std::max(fa.scale, fb.scale));
+}
+
 struct Correspondence {
   int scene = 0;     // scene feature
   int feature = 0;   // model feature
@@ -147,6 +211,7 @@ PlanarOptions PaperOptions() {
   o.descriptor = DescriptorKind::kMagnitude;
   o.homography = HomographyMethod::kLmeds;
   o.ratio_test = 1.0f;
+  o.simulated_directions = 0;
   return o;
 }
 
@@ -163,6 +228,11 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   if (!std::isfinite(width_m) || width_m <= 0) {
     return absl::InvalidArgumentError(absl::StrCat("width_m must be finite and > 0, got ", width_m));
   }
+  PlanarModel model;
+  model.image_width = gray.cols;
+  model.image_height = gray.rows;
+  model.width_m = width_m;
+  std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray);
   const std::vector<ScaleKeypoint> corners =
       space.DetectCorners(options.max_model_features, kSupport);
@@ -171,49 +241,29 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
         "model image has too little texture: ", corners.size(), " interest points, at least ",
         options.min_inliers, " are needed"));
   }
-  PlanarModel model;
-  model.image_width = gray.cols;
-  model.image_height = gray.rows;
-  model.width_m = width_m;
-  model.features.reserve(corners.size());
-  const double offsets[5][2] = {{0, 0},
-                                {kStabilityOffset, 0},
-                                {-kStabilityOffset, 0},
-                                {0, kStabilityOffset},
-                                {0, -kStabilityOffset}};
-  std::vector<std::complex<float>> z(Basis().size());
-  std::vector<float> sensitivity_magnitude, sensitivity_phase;
-  for (const ScaleKeypoint& k : corners) {
-    if (model.features.size() % 128 == 127 && stop && stop()) {
+  if (!Describe(space, corners, cv::Matx23d(1, 0, 0, 0, 1, 0), 1, stop, &model,
+                &sensitivity_magnitude, &sensitivity_phase)) {
+    return absl::CancelledError("learning was cancelled");
+  }
+  // Simulated tilted views: their corners, described in the view and placed in model pixels.
+  for (int v = 0; v < options.simulated_directions && options.simulated_tilt > 1; ++v) {
+    if (stop && stop()) return absl::CancelledError("learning was cancelled");
+    const SimulatedView view =
+        SimulateTilt(gray, options.simulated_tilt, 180.0 * v / options.simulated_directions);
+    const ScaleSpace view_space(view.gray);
+    std::vector<ScaleKeypoint> view_corners;
+    for (const ScaleKeypoint& k : view_space.DetectCorners(options.max_model_features, kSupport)) {
+      if (static_cast<int>(view_corners.size()) >= options.max_view_features) break;
+      const int x = std::clamp(static_cast<int>(std::lround(k.x)), 0, view.inside.cols - 1);
+      const int y = std::clamp(static_cast<int>(std::lround(k.y)), 0, view.inside.rows - 1);
+      // The whole disk the descriptor samples must show the model, not the canvas around it.
+      if (view.inside.at<float>(y, x) < kSupport * k.sigma + 1) continue;
+      view_corners.push_back(k);
+    }
+    if (!Describe(view_space, view_corners, view.to_model, std::sqrt(view.tilt), stop, &model,
+                  &sensitivity_magnitude, &sensitivity_phase)) {
       return absl::CancelledError("learning was cancelled");
     }
-    PlanarFeature f;
-    f.x = k.x;
-    f.y = k.y;
-    f.scale = k.sigma;
-    std::array<std::vector<float>, 5> mags, phases;
-    for (int p = 0; p < 5; ++p) {
-      DiskMoments(space, k, offsets[p][0], offsets[p][1], z);
-      MagnitudeDescriptor(z, Basis(), &mags[p]);
-      PhaseDescriptor(z, Basis(), &phases[p]);
-    }
-    // Sensitivity: the spread of the descriptor over the 5 positions (Kim and Kweon eq. 13).
-    auto spread = [](const std::array<std::vector<float>, 5>& d) {
-      std::vector<float> mean(d[0].size(), 0);
-      for (const auto& v : d)
-        for (size_t i = 0; i < v.size(); ++i) mean[i] += v[i] / 5;
-      float s = 0;
-      for (const auto& v : d) {
-        const float distance = Distance(v, mean);
-        s += distance * distance / 5;
-      }
-      return std::sqrt(s);
-    };
-    sensitivity_magnitude.push_back(spread(mags));
-    sensitivity_phase.push_back(spread(phases));
-    f.magnitude_descriptor = std::move(mags[0]);
-    f.phase_descriptor = std::move(phases[0]);
-    model.features.push_back(std::move(f));
   }
   // Stability is inversely proportional to sensitivity; relative to the model's median so that it
   // does not depend on the descriptor's units.
@@ -291,7 +341,8 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   // 1. Interest points and their descriptors.
   auto start = std::chrono::steady_clock::now();
   const ScaleSpace space(gray);
-  const std::vector<ScaleKeypoint> corners = space.DetectCorners(options.max_scene_features, kSupport);
+  const std::vector<ScaleKeypoint> corners =
+      space.DetectCorners(options.max_scene_features, kSupport);
   if (stopped()) return cancelled();
   const PlanarCatalogue::Index& index = catalogue.index();
   cv::Mat queries(static_cast<int>(corners.size()), DescriptorSize(options.descriptor), CV_32F);
@@ -333,10 +384,12 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
     const int rows = static_cast<int>(index.owner.size());
     // The catalogue rows a query matches, with their distances: the nearest and its copies.
     std::vector<std::pair<int, double>> group;
+    std::vector<int> same_point;  // rows skipped as the same point as a match
     for (int q = 0; q < neighbours.rows; ++q) {
       const int nearest_row = neighbours.at<int>(q, 0);
       if (nearest_row < 0 || nearest_row >= rows) continue;
       group.assign(1, {nearest_row, nearest[q]});
+      same_point.clear();
       // The nearest's copies in other models (the same picture learned twice, a shared logo) are
       // as near as it is and must not count against it; the first neighbour that is no copy is
       // the competitor of Lowe's test. A second neighbour in the nearest's own model is repeated
@@ -345,6 +398,20 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       for (int j = 1; j < k; ++j) {
         const int row = neighbours.at<int>(q, j);
         if (row < 0 || row >= rows) continue;
+        // A feature at the same place as a match of its model (the same point of the object
+        // learned from another simulated view), or a copy of such a feature in another model, is
+        // no competitor, and no second match.
+        const auto member = std::find_if(group.begin(), group.end(), [&](const auto& g) {
+          return index.owner[g.first].first == index.owner[row].first;
+        });
+        if ((member != group.end() && SamePoint(catalogue, index.owner[member->first],
+                                                index.owner[row])) ||
+            std::any_of(same_point.begin(), same_point.end(), [&](int s) {
+              return RowDistance(index.descriptors, row, s) <= kCopyDistance * nearest[q];
+            })) {
+          same_point.push_back(row);
+          continue;
+        }
         const bool new_model = std::none_of(group.begin(), group.end(), [&](const auto& g) {
           return index.owner[g.first].first == index.owner[row].first;
         });

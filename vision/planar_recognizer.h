@@ -36,6 +36,14 @@ struct PlanarOptions {
   int min_inliers = 8;
   int max_instances = 8;           // per object
   double decision_threshold = 0.5; // score at and above which a detection is present
+  // View simulation at learning (ASIFT, Morel and Yu 2009): besides the frontal image's corners,
+  // those of `simulated_directions` views compressed by `simulated_tilt` along directions evenly
+  // spaced over 180 degrees (a camera arccos(1 / tilt) away from the plane's normal: 60 degrees at
+  // 2), at most `max_view_features` each, placed in model pixels. 0 directions: the frontal image
+  // only (the paper). docs/architecture.md has the measurements behind the defaults.
+  double simulated_tilt = 2.0;
+  int simulated_directions = 5;
+  int max_view_features = 300;
 };
 
 // Kim and Kweon as published: Zernike magnitudes and LMedS.

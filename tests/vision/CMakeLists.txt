@@ -4,4 +4,6 @@ recog_add_test(homography_test homography_test.cc LIBS recognition_vision)
 recog_add_test(planar_model_test planar_model_test.cc LIBS recognition_vision)
 recog_add_test(image_io_test image_io_test.cc LIBS recognition_vision opencv_imgcodecs)
 recog_add_test(image_header_test image_header_test.cc LIBS recognition_vision opencv_imgcodecs)
-recog_add_test(planar_recognizer_test planar_recognizer_test.cc LIBS recognition_vision opencv_imgproc opencv_imgcodecs)
+recog_add_test(planar_recognizer_test planar_recognizer_test.cc
+  LIBS recognition_vision opencv_imgproc opencv_imgcodecs opencv_calib3d)
+recog_add_test(view_simulation_test view_simulation_test.cc LIBS recognition_vision opencv_imgproc)

@@ -5,6 +5,7 @@
 #include <random>
 
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -82,6 +83,93 @@ int PresentCount(const PlanarRecognition& r, int entry) {
   int n = 0;
   for (const PlanarDetection& d : r.detections) n += d.present && d.entry == entry;
   return n;
+}
+
+// A pinhole camera (focal 800 px) looking at the model plane turned by `tilt_deg` about the
+// in-plane axis at `axis_deg`, the model spun by `spin_deg` and centred at (cx, cy); at tilt 0 the
+// model is shown at `scale`. Model pixels -> scene pixels.
+cv::Mat TiltedView(cv::Size model, double tilt_deg, double axis_deg, double spin_deg, double scale,
+                   double cx, double cy) {
+  const double f = 800, depth = f / scale;
+  const double axis = axis_deg * CV_PI / 180, tilt = tilt_deg * CV_PI / 180;
+  cv::Mat r;
+  cv::Rodrigues(cv::Vec3d(std::cos(axis), std::sin(axis), 0) * tilt, r);
+  const cv::Mat plane = (cv::Mat_<double>(3, 3) << r.at<double>(0, 0), r.at<double>(0, 1), 0,
+                         r.at<double>(1, 0), r.at<double>(1, 1), 0, r.at<double>(2, 0),
+                         r.at<double>(2, 1), depth);
+  const cv::Mat k = (cv::Mat_<double>(3, 3) << f, 0, cx, 0, f, cy, 0, 0, 1);
+  const cv::Mat centre =
+      (cv::Mat_<double>(3, 3) << 1, 0, -model.width / 2.0, 0, 1, -model.height / 2.0, 0, 0, 1);
+  cv::Mat h = k * plane * Similarity(1, spin_deg, 0, 0) * centre;
+  return h / h.at<double>(2, 2);
+}
+
+// `model` seen through `h` over `background`, rendered 4 times finer and area-averaged down as a
+// camera integrates over its pixels (a tilted view shrinks the model along one direction).
+cv::Mat PasteAntiAliased(const cv::Mat& background, const cv::Mat& model, const cv::Mat& h) {
+  constexpr int kFine = 4;
+  const cv::Mat fine = (cv::Mat_<double>(3, 3) << kFine, 0, 0.5 * kFine - 0.5, 0, kFine,
+                        0.5 * kFine - 0.5, 0, 0, 1) * h;
+  const cv::Size size(background.cols * kFine, background.rows * kFine);
+  cv::Mat warped, alpha;
+  cv::warpPerspective(model, warped, fine, size, cv::INTER_LINEAR);
+  cv::warpPerspective(cv::Mat(model.size(), CV_8UC1, cv::Scalar(255)), alpha, fine, size,
+                      cv::INTER_LINEAR);
+  cv::resize(warped, warped, background.size(), 0, 0, cv::INTER_AREA);
+  cv::resize(alpha, alpha, background.size(), 0, 0, cv::INTER_AREA);
+  cv::Mat scene, a, w, b;
+  alpha.convertTo(a, CV_32F, 1.0 / 255);
+  warped.convertTo(w, CV_32F);
+  background.convertTo(b, CV_32F);
+  cv::Mat(b.mul(1 - a) + w).convertTo(scene, CV_8U);  // warped is premultiplied by alpha
+  return scene;
+}
+
+TEST(LearnPlanarModel, SimulatedViewsAddFeaturesInModelPixels) {
+  const cv::Mat image = Texture(320, 240, 71);
+  PlanarOptions frontal;
+  frontal.simulated_directions = 0;
+  const auto only_frontal = LearnPlanarModel(image, 0.2, frontal);
+  const auto with_views = LearnPlanarModel(image, 0.2, {});
+  ASSERT_TRUE(only_frontal.ok() && with_views.ok());
+  const size_t n = only_frontal->features.size();
+  ASSERT_GT(with_views->features.size(), n + 100);
+  EXPECT_LE(with_views->features.size(),
+            n + PlanarOptions{}.simulated_directions * PlanarOptions{}.max_view_features);
+  for (size_t i = 0; i < with_views->features.size(); ++i) {
+    const PlanarFeature& f = with_views->features[i];
+    if (i < n) {  // the frontal features come first, as learned without views
+      EXPECT_EQ(f.x, only_frontal->features[i].x);
+      EXPECT_EQ(f.y, only_frontal->features[i].y);
+      EXPECT_EQ(f.phase_descriptor, only_frontal->features[i].phase_descriptor);
+    }
+    EXPECT_GE(f.x, 0);
+    EXPECT_GE(f.y, 0);
+    EXPECT_LT(f.x, 320);
+    EXPECT_LT(f.y, 240);
+    EXPECT_GT(f.scale, 0);
+  }
+  // The paper learns the frontal image only.
+  const auto paper = LearnPlanarModel(image, 0.2, PaperOptions());
+  ASSERT_TRUE(paper.ok());
+  EXPECT_EQ(paper->features.size(), n);
+}
+
+// Out of plane: 60 degrees off the plane's normal compresses the object 2:1 along one direction,
+// which neither the corners nor the Zernike disk are invariant to; features learned from
+// simulated tilted views are.
+TEST(RecognizePlanar, FindsAViewTiltedBySixtyDegrees) {
+  const cv::Mat model = Texture(320, 240, 81);
+  const auto catalogue = CatalogueOf({model}, {});
+  for (const double axis : {15.0, 80.0, 130.0}) {
+    SCOPED_TRACE(testing::Message() << "tilt axis " << axis);
+    const cv::Mat h = TiltedView(model.size(), 60, axis, 40, 1.1, 320, 240);
+    const cv::Mat scene = PasteAntiAliased(Texture(640, 480, 82), model, h);
+    const auto result = RecognizePlanar(*catalogue, scene, {});
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_EQ(PresentCount(*result, 0), 1);
+    EXPECT_LT(MeanCornerError(result->detections[0], h, 320, 240), 3.0);
+  }
 }
 
 TEST(LearnPlanarModel, RejectsBadInput) {
