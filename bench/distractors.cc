@@ -15,6 +15,10 @@ namespace fs = std::filesystem;
 
 const cv::Size kCrop(240, 180);
 constexpr double kMinStdDev = 24;
+// A crop is an object only if it is sharp by a measure neither compared pipeline uses (the
+// variance of the Laplacian, the usual focus measure): dark, blurred video frames would shrink the
+// catalogue of whichever pipeline cannot learn them, and the catalogues compared would differ.
+constexpr double kMinLaplacianVariance = 100;
 
 // Appends the textured grid crops of `gray` until `out` holds `count`.
 void AddCrops(const cv::Mat& gray, const std::string& source, int count,
@@ -26,6 +30,10 @@ void AddCrops(const cv::Mat& gray, const std::string& source, int count,
       cv::Scalar mean, stddev;
       cv::meanStdDev(crop, mean, stddev);
       if (stddev[0] < kMinStdDev) continue;
+      cv::Mat laplacian;
+      cv::Laplacian(crop, laplacian, CV_32F);
+      cv::meanStdDev(laplacian, mean, stddev);
+      if (stddev[0] * stddev[0] < kMinLaplacianVariance) continue;
       out->push_back({absl::StrCat(source, "@", x, ",", y), crop.clone()});
     }
   }
@@ -61,7 +69,7 @@ absl::StatusOr<std::vector<ModelImage>> MakeDistractors(const fs::path& opencv_d
   // distractor, so how distractors resemble each other changes no decision about a shown object.
   AddVideo(opencv_data / "Megamind.avi", 1, count, &out);
   AddVideo(opencv_data / "tree.avi", 2, count, &out);
-  AddVideo(opencv_data / "vtest.avi", 25, count, &out);
+  AddVideo(opencv_data / "vtest.avi", 10, count, &out);
   if (static_cast<int>(out.size()) < count) {
     return absl::NotFoundError(absl::StrCat("only ", out.size(), " distractor crops in ",
                                             examples.string(), ", ", count, " wanted"));

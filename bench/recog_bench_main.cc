@@ -47,8 +47,9 @@ constexpr std::string_view kUsage =
     "                      (default: opencv-doc examples/data, as found at build time)\n"
     "  --quick             a reduced set of every suite (box, synthetic, graf, low_texture,\n"
     "                      lookalikes; no Oxford folders) for a smoke test\n"
-    "  --ablation          also ours with LMedS, with MAGSAC, with Zernike magnitudes, and the\n"
-    "                      paper with our ratio test\n";
+    "  --ablation          also ours with LMedS, with MAGSAC, with Zernike magnitudes, learned\n"
+    "                      from the frontal image only (no simulated views), and the paper\n"
+    "                      with our ratio test\n";
 
 int Usage(std::string_view error) {
   std::cerr << "recog-bench: " << error << "\n" << kUsage;
