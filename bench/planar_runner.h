@@ -21,8 +21,8 @@ struct PlanarBenchOptions {
   // When non-empty, only these Oxford-layout folders run (10 px threshold), nothing else.
   std::vector<std::filesystem::path> datasets;
   bool quick = false;
-  // Also runs ours with one choice changed at a time (homography estimator, descriptor, views) and the
-  // paper with our ratio test: the measurements behind the defaults.
+  // Also runs ours with one choice changed at a time (homography estimator, descriptor, simulated
+  // views) and the paper with our ratio test: the measurements behind the defaults.
   bool ablation = false;
 };
 
