@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "bench/sift_pipeline.h"
+#include "vision/image_io.h"
 #include "vision/planar_recognizer.h"
 
 namespace {
@@ -159,6 +160,24 @@ void BM_OursLearnKeypointsOnly(benchmark::State& state) {
   }
 }
 
+// A decompression bomb: a 16000x16000 PNG of zeros (about 250 KB), refused from its header with
+// the server's default pixel limit. Encoding it once takes a second and 256 MB; refusing it must
+// take neither.
+void BM_RefusePngBomb(benchmark::State& state) {
+  static const std::string bomb = [] {
+    std::vector<uchar> png;
+    cv::imencode(".png", cv::Mat(16000, 16000, CV_8UC1, cv::Scalar(0)), png);
+    return std::string(png.begin(), png.end());
+  }();
+  constexpr int64_t kServerMaxPixels = 40'000'000;
+  for (auto _ : state) {
+    const absl::StatusOr<cv::Mat> refused = vision::DecodeGray(bomb, kServerMaxPixels);
+    if (refused.ok()) state.SkipWithError("the bomb was decoded");
+  }
+  state.counters["png_bytes"] = static_cast<double>(bomb.size());
+}
+
+BENCHMARK(BM_RefusePngBomb)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OursLearn)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursLearnKeypointsOnly)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftDetectCompute)->Unit(benchmark::kMillisecond);
