@@ -3,7 +3,8 @@
 
 usage: scripts/plot_planar.py RESULT.json OUT.png
 
-One panel per family (scale, rotation, illumination, occlusion), one line per pipeline. Reads only
+One panel per family (scale, rotation, tilt, illumination, occlusion), one line per pipeline
+(ours, paper and the two SIFT peers; ablation pipelines are left out). Reads only
 the contract keys ("conditions" -> name -> pipeline -> rate), so any run of the tool can be plotted.
 """
 import json
@@ -18,12 +19,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 FAMILIES = [
     ("scale_", "scale factor", float),
     ("rotation_", "in-plane rotation (deg)", float),
+    ("tilt_", "out-of-plane tilt (deg)", float),
     ("illumination_", "illumination gain", float),
     ("occlusion_", "object area occluded (%)", float),
 ]
 # Ours is drawn last and the peer dashed, so coinciding lines stay visible.
-STYLE = {"ours": ("tab:blue", "o", "-"), "paper": ("tab:orange", "s", "-"), "sift": ("tab:green", "^", "--")}
-DRAW_ORDER = ["sift", "paper", "ours"]
+STYLE = {
+    "ours": ("tab:blue", "o", "-"),
+    "paper": ("tab:orange", "s", "-"),
+    "sift": ("tab:green", "^", "--"),
+    "sift_per_model": ("tab:gray", "v", ":"),
+}
+DRAW_ORDER = ["sift_per_model", "sift", "paper", "ours"]
 
 
 def family_points(conditions, prefix, parse):
@@ -44,13 +51,13 @@ def main(argv):
     with open(argv[1]) as f:
         result = json.load(f)
     conditions = result["conditions"]
-    pipelines = list(result["pipelines"])
+    pipelines = [p for p in result["pipelines"] if p in STYLE]
     panels = [(f, family_points(conditions, f[0], f[2])) for f in FAMILIES]
     panels = [(f, pts) for f, pts in panels if pts]
     if not panels:
-        sys.exit("no scale/rotation/illumination/occlusion conditions in " + argv[1])
+        sys.exit("no scale/rotation/tilt/illumination/occlusion conditions in " + argv[1])
 
-    cols = 2 if len(panels) > 2 else len(panels)
+    cols = 3 if len(panels) > 4 else min(2, len(panels))
     rows = (len(panels) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 3.8 * rows), squeeze=False)
     flat = [ax for row in axes for ax in row]
