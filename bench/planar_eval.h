@@ -43,7 +43,8 @@ struct ScoreCalibration {
   int total() const;
   // Precision (fraction right) of bin b; NaN when empty.
   double precision(int b) const;
-  // Expected calibration error: sum over bins of n_b / n |precision_b - mean score_b|; NaN if empty.
+  // Expected calibration error: sum over bins of n_b / n |precision_b - mean score_b|; NaN when
+  // empty.
   double expected_calibration_error() const;
 };
 

@@ -115,7 +115,8 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
     pipelines.push_back(MakeZernikePipeline(
         "ours-lmeds", ours_with([](auto& o) { o.homography = vision::HomographyMethod::kLmeds; })));
     pipelines.push_back(MakeZernikePipeline(
-        "ours-magsac", ours_with([](auto& o) { o.homography = vision::HomographyMethod::kMagsac; })));
+        "ours-magsac",
+        ours_with([](auto& o) { o.homography = vision::HomographyMethod::kMagsac; })));
     pipelines.push_back(MakeZernikePipeline(
         "ours-magnitude",
         ours_with([](auto& o) { o.descriptor = vision::DescriptorKind::kMagnitude; })));

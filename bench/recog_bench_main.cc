@@ -56,6 +56,17 @@ int Usage(std::string_view error) {
   return 2;
 }
 
+// Writes a suite's JSON; the exit status: 0, or 1 (with a message) if the file cannot be written.
+int WriteJson(const std::string& path, const std::string& json) {
+  std::ofstream out(path);
+  out << json;
+  if (!out) {
+    std::cerr << "recog-bench: cannot write " << path << "\n";
+    return 1;
+  }
+  return 0;
+}
+
 std::filesystem::path DefaultSharedData() {
   if (const char* env = std::getenv("RECOG_SHARED_DATA"); env != nullptr && *env != '\0')
     return env;
@@ -98,15 +109,8 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
     return 1;
   }
   bench::PrintPlanarTable(*result, std::cout);
-  if (!json_path.empty()) {
-    std::ofstream out(json_path);
-    out << bench::PlanarJson(*result, {command, options.quick});
-    if (!out) {
-      std::cerr << "recog-bench: cannot write " << json_path << "\n";
-      return 1;
-    }
-  }
-  return 0;
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, bench::PlanarJson(*result, {command, options.quick}));
 }
 
 }  // namespace
@@ -140,15 +144,8 @@ int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::
     return 1;
   }
   bench::PrintRepeatabilityTable(*rows, std::cout);
-  if (!json_path.empty()) {
-    std::ofstream out(json_path);
-    out << bench::RepeatabilityJson(*rows, command);
-    if (!out) {
-      std::cerr << "recog-bench: cannot write " << json_path << "\n";
-      return 1;
-    }
-  }
-  return 0;
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, bench::RepeatabilityJson(*rows, command));
 }
 
 int main(int argc, char** argv) {

@@ -100,6 +100,14 @@ bool Measured(const std::string& condition) {
 struct Sums {
   int scenes = 0;
   double repeatability = 0, model_points = 0, scene_points = 0;
+  // One scene's figures; a NaN repeatability (nothing to compare) is left out.
+  void Add(double r, size_t model, double scene) {
+    if (!std::isfinite(r)) return;
+    ++scenes;
+    repeatability += r;
+    model_points += static_cast<double>(model);
+    scene_points += scene;
+  }
   DetectorRepeatability Mean() const {
     if (scenes == 0) return {NAN, NAN, NAN};
     return {repeatability / scenes, model_points / scenes, scene_points / scenes};
@@ -135,20 +143,10 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
     const double r_ours =
         Repeatability(ours_models[object.model], Ours(scene.gray, planar.max_scene_features),
                       object.homography, model_size, scene.gray.size(), &inside);
-    if (std::isfinite(r_ours)) {
-      ++ours.scenes;
-      ours.repeatability += r_ours;
-      ours.model_points += static_cast<double>(ours_models[object.model].size());
-      ours.scene_points += inside;
-    }
+    ours.Add(r_ours, ours_models[object.model].size(), inside);
     const double r_sift = Repeatability(sift_models[object.model], Sift(sift, scene.gray),
                                         object.homography, model_size, scene.gray.size(), &inside);
-    if (std::isfinite(r_sift)) {
-      ++peer.scenes;
-      peer.repeatability += r_sift;
-      peer.model_points += static_cast<double>(sift_models[object.model].size());
-      peer.scene_points += inside;
-    }
+    peer.Add(r_sift, sift_models[object.model].size(), inside);
   }
   std::vector<RepeatabilityRow> rows;
   for (const std::string& condition : order) {
@@ -159,7 +157,8 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
 }
 
 void PrintRepeatabilityTable(const std::vector<RepeatabilityRow>& rows, std::ostream& out) {
-  out << "Corner repeatability (repeated / min(visible model points, scene points on the object));\n"
+  out << "Corner repeatability (repeated / min(visible model points, scene points on the "
+         "object));\n"
          "points: mean per model image / inside the object in the scene.\n\n";
   out << absl::StrFormat("%-18s %6s  %12s %14s  %12s %14s\n", "condition", "scenes", "ours",
                          "ours points", "sift", "sift points");

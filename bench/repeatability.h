@@ -39,7 +39,8 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
                                                                std::ostream& progress);
 
 void PrintRepeatabilityTable(const std::vector<RepeatabilityRow>& rows, std::ostream& out);
-std::string RepeatabilityJson(const std::vector<RepeatabilityRow>& rows, const std::string& command);
+std::string RepeatabilityJson(const std::vector<RepeatabilityRow>& rows,
+                              const std::string& command);
 
 }  // namespace bench
 
