@@ -87,10 +87,7 @@ std::vector<std::pair<std::string, SuiteLoader>> SuiteLoaders(const PlanarBenchO
                                            largest - SyntheticCatalogueSize(synthetic));
           }
           if (!distractors->ok()) return distractors->status();
-          absl::StatusOr<std::vector<Suite>> suites = MakeCatalogueScalingSuites(
-              synthetic, **distractors, {size}, {"ours", "sift"});
-          if (!suites.ok()) return suites.status();
-          return std::move(suites->front());
+          return MakeCatalogueScalingSuite(synthetic, **distractors, size, {"ours", "sift"});
         });
   }
   return loaders;

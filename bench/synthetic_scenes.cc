@@ -661,39 +661,34 @@ absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options) {
   return suite;
 }
 
-absl::StatusOr<std::vector<Suite>> MakeCatalogueScalingSuites(
-    const SyntheticOptions& options, const std::vector<ModelImage>& distractors,
-    const std::vector<int>& sizes, const std::vector<std::string>& pipelines) {
+absl::StatusOr<Suite> MakeCatalogueScalingSuite(const SyntheticOptions& options,
+                                                const std::vector<ModelImage>& distractors,
+                                                int size,
+                                                const std::vector<std::string>& pipelines) {
+  const int objects = SyntheticCatalogueSize(options);
+  if (size < objects || size - objects > static_cast<int>(distractors.size())) {
+    return absl::InvalidArgumentError(absl::StrCat("catalogue of ", size, " needs ", objects,
+                                                   " objects and ", size - objects,
+                                                   " distractors; have ", distractors.size()));
+  }
   absl::StatusOr<std::vector<ModelImage>> models = LoadCatalogue(options);
   if (!models.ok()) return models.status();
   absl::StatusOr<std::vector<cv::Mat>> clutter = LoadClutter(options);
   if (!clutter.ok()) return clutter.status();
-  const int objects = static_cast<int>(models->size());
+  Suite suite;
+  suite.name = absl::StrCat("catalogue_", size);
+  suite.threshold_px = kThresholdPx;
+  suite.catalogue_scaling = true;
+  suite.pipelines = pipelines;
   Generator gen(options, *std::move(models), *std::move(clutter));
-  std::vector<Scene> scenes;
-  for (int i = 0; i < objects; ++i) scenes.push_back(gen.Turned("catalogue", i, i));
-  for (int i = 0; i < objects; ++i) scenes.push_back(gen.Empty("catalogue-empty", i));
-  const std::vector<ModelImage> catalogue = gen.TakeModels();
-  std::vector<Suite> suites;
-  for (int size : sizes) {
-    if (size < objects || size - objects > static_cast<int>(distractors.size())) {
-      return absl::InvalidArgumentError(absl::StrCat("catalogue of ", size, " needs ", objects,
-                                                     " objects and ", size - objects,
-                                                     " distractors; have ", distractors.size()));
-    }
-    Suite suite;
-    suite.name = absl::StrCat("catalogue_", size);
-    suite.threshold_px = kThresholdPx;
-    suite.catalogue_scaling = true;
-    suite.pipelines = pipelines;
-    suite.models = catalogue;
-    suite.models.insert(suite.models.end(), distractors.begin(),
-                        distractors.begin() + (size - objects));
-    suite.scenes = scenes;
-    for (Scene& scene : suite.scenes) scene.condition = suite.name;
-    suites.push_back(std::move(suite));
-  }
-  return suites;
+  // Scenes are seeded by "catalogue", not the suite's name, so every size sees the same ones.
+  for (int i = 0; i < objects; ++i) suite.scenes.push_back(gen.Turned("catalogue", i, i));
+  for (int i = 0; i < objects; ++i) suite.scenes.push_back(gen.Empty("catalogue-empty", i));
+  for (Scene& scene : suite.scenes) scene.condition = suite.name;
+  suite.models = gen.TakeModels();
+  suite.models.insert(suite.models.end(), distractors.begin(),
+                      distractors.begin() + (size - objects));
+  return suite;
 }
 
 }  // namespace bench

@@ -53,13 +53,15 @@ absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options);
 // Threshold 5 px.
 absl::StatusOr<Suite> MakeLookalikeSuite(const SyntheticOptions& options);
 
-// "catalogue_<n>" for each n in `sizes` (each >= the synthetic catalogue's size): the same scenes,
-// each synthetic catalogue object once at scale 0.8, turned at random, in clutter, and as many
-// no-object scenes, against the synthetic catalogue followed by the first n - 20 `distractors`
-// (bench/distractors.h). Only `pipelines` run them. Threshold 5 px.
-absl::StatusOr<std::vector<Suite>> MakeCatalogueScalingSuites(
-    const SyntheticOptions& options, const std::vector<ModelImage>& distractors,
-    const std::vector<int>& sizes, const std::vector<std::string>& pipelines);
+// "catalogue_<size>" (size >= the synthetic catalogue's): each synthetic catalogue object once at
+// scale 0.8, turned at random, in clutter, and as many no-object scenes (the same scenes for every
+// size), against the synthetic catalogue followed by the first size - 20 `distractors`
+// (bench/distractors.h). Only `pipelines` run it. Threshold 5 px. INVALID_ARGUMENT if there are
+// too few distractors.
+absl::StatusOr<Suite> MakeCatalogueScalingSuite(const SyntheticOptions& options,
+                                                const std::vector<ModelImage>& distractors,
+                                                int size,
+                                                const std::vector<std::string>& pipelines);
 
 }  // namespace bench
 

@@ -23,9 +23,13 @@ bool Finite(float v) { return std::isfinite(v); }
 
 // Version 1 mapped octave pixel j to input (j + 0.5) 2^o - 0.5 instead of 2^o j. The octave is
 // recovered from the scale (2^o times an integration scale in [2, 2 * 2^(2/3)), the scale space's
-// defaults when version 1 was written).
+// defaults when version 1 was written), bounded by the octaves an image of kMaxImageSide has: the
+// scale comes from the file.
 void MoveVersion1Position(PlanarFeature* f) {
-  const int octave = std::max(0, static_cast<int>(std::floor(std::log2(f->scale / 2.0) + 1e-4)));
+  constexpr int kMaxOctave = 16;  // log2(kMaxImageSide)
+  static_assert(kMaxImageSide == 1u << kMaxOctave);
+  const int octave = std::clamp(
+      static_cast<int>(std::floor(std::log2(f->scale / 2.0) + 1e-4)), 0, kMaxOctave);
   const float shift = 0.5f * (std::ldexp(1.0f, octave) - 1);
   f->x -= shift;
   f->y -= shift;
@@ -92,7 +96,8 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
     return Malformed(absl::StrCat("image size ", width, "x", height));
   }
   if (!std::isfinite(model.width_m) || model.width_m <= 0) return Malformed("width_m");
-  if (count > 0 && (magnitude_dims != kMagnitudeDescriptorSize || phase_dims != kPhaseDescriptorSize)) {
+  if (count > 0 &&
+      (magnitude_dims != kMagnitudeDescriptorSize || phase_dims != kPhaseDescriptorSize)) {
     return Malformed(absl::StrCat("descriptor lengths ", magnitude_dims, " and ", phase_dims,
                                   "; this build's planar models have ", kMagnitudeDescriptorSize,
                                   " and ", kPhaseDescriptorSize));

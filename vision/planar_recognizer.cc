@@ -412,9 +412,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           same_point.push_back(row);
           continue;
         }
-        const bool new_model = std::none_of(group.begin(), group.end(), [&](const auto& g) {
-          return index.owner[g.first].first == index.owner[row].first;
-        });
+        const bool new_model = member == group.end();
         const double d = std::sqrt(distances.at<float>(q, j));
         if (new_model && RowDistance(index.descriptors, row, nearest_row) <=
                              kCopyDistance * nearest[q]) {
@@ -536,7 +534,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   const auto significant = [&](const PlanarDetection& d, int own) {
     return own >= options.min_inliers && score_of(d.matches, own) >= options.decision_threshold;
   };
-  std::vector<int> explained_by(present.size(), -1);
+  std::vector<bool> is_explained(present.size(), false);
   std::vector<int> own_inliers(present.size());
   for (size_t b = 0; b < present.size(); ++b) {
     own_inliers[b] = present[b].inliers;
@@ -550,7 +548,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       const int own_a = static_cast<int>(ia.size() - shared.size());
       const int own_b = static_cast<int>(ib.size() - shared.size());
       if (significant(present[a], own_a) && !significant(present[b], own_b)) {
-        explained_by[b] = static_cast<int>(a);
+        is_explained[b] = true;
         own_inliers[b] = std::min(own_inliers[b], own_b);
       }
     }
@@ -560,7 +558,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   std::vector<PlanarDetection> kept;
   std::vector<PlanarDetection> explained;  // at most one per entry: the best by own evidence
   for (size_t i = 0; i < present.size(); ++i) {
-    if (explained_by[i] < 0) {
+    if (!is_explained[i]) {
       kept.push_back(present[i]);
       continue;
     }

@@ -114,6 +114,14 @@ TEST(PlanarModelCodec, ReadsVersionOneAndMovesCoarseOctaveFeatures) {
   EXPECT_FLOAT_EQ(decoded->features[1].x, m.features[1].x - 0.5f);
   EXPECT_FLOAT_EQ(decoded->features[1].y, m.features[1].y - 0.5f);
   EXPECT_FLOAT_EQ(decoded->features[2].x, m.features[2].x - 3.5f);
+  // A scale from a hostile file cannot push a position to infinity.
+  m.features[2].scale = 1e30f;
+  std::string absurd = EncodePlanarModel(m);
+  absurd[4] = 1;
+  const auto bounded = DecodePlanarModel(absurd);
+  ASSERT_TRUE(bounded.ok()) << bounded.status();
+  EXPECT_TRUE(std::isfinite(bounded->features[2].x));
+  m.features[2].scale = 20.0f;
   // The current version is read as written.
   const auto current = DecodePlanarModel(EncodePlanarModel(m));
   ASSERT_TRUE(current.ok());
