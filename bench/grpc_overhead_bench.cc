@@ -21,8 +21,8 @@
 #include "client/recognition_client.h"
 #include "server/server.h"
 #include "store/sqlite_model_store.h"
-#include "vision/image_io.h"
-#include "vision/planar_recognizer.h"
+#include "vision/io/image_io.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace {
 

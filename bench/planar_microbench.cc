@@ -16,8 +16,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "bench/sift_pipeline.h"
-#include "vision/image_io.h"
-#include "vision/planar_recognizer.h"
+#include "vision/io/image_io.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace {
 

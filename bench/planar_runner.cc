@@ -17,7 +17,7 @@
 #include "bench/sift_pipeline.h"
 #include "bench/synthetic_scenes.h"
 #include "bench/zernike_pipeline.h"
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace bench {
 namespace {

@@ -11,7 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 #include "bench/json_writer.h"
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace bench {
 namespace {

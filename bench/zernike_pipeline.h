@@ -1,4 +1,4 @@
-// Our recogniser (vision/planar_recognizer.h) behind the bench's pipeline interface, run with given
+// Our recogniser (vision/planar/planar_recognizer.h) behind the bench's pipeline interface, run with given
 // options: the defaults ("ours") or vision::PaperOptions() ("paper").
 #ifndef RECOGNITION_BENCH_ZERNIKE_PIPELINE_H_
 #define RECOGNITION_BENCH_ZERNIKE_PIPELINE_H_
@@ -7,7 +7,7 @@
 #include <string>
 
 #include "bench/planar_pipeline.h"
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace bench {
 

@@ -9,7 +9,7 @@ PACKAGES=(
   # service stack
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto libabsl-dev
   # vision and store
-  libopencv-dev libopencv-contrib-dev libeigen3-dev libsqlite3-dev
+  libopencv-dev libopencv-contrib-dev libeigen3-dev libsqlite3-dev libpcl-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # sample images used by the demo and the end-to-end tests (box.png, box_in_scene.png, ...)

@@ -3,7 +3,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
-#include "vision/image_io.h"
+#include "vision/io/image_io.h"
 
 namespace server {
 

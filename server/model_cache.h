@@ -18,8 +18,8 @@
 
 #include "absl/status/statusor.h"
 #include "store/model_store.h"
-#include "vision/planar_model.h"
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_model.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace server {
 

@@ -19,8 +19,8 @@
 #include "server/grpc_status.h"
 #include "server/image_input.h"
 #include "server/model_cache.h"
-#include "vision/planar_model.h"
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_model.h"
+#include "vision/planar/planar_recognizer.h"
 
 namespace server {
 

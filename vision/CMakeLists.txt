@@ -1,13 +1,14 @@
-# Algorithms: pure C++ on OpenCV and Eigen. No gRPC, no SQL, no proto.
+# Algorithms: pure C++ on OpenCV, PCL and Eigen. No gRPC, no SQL, no proto. One folder per model
+# family (planar/, shape/), shared pieces in io/ (image decoding, the model codec) and geometry/.
 add_library(recognition_vision STATIC
-  image_io.cc
-  image_header.cc
-  zernike.cc
-  scale_space.cc
-  homography.cc
-  planar_model.cc
-  view_simulation.cc
-  planar_recognizer.cc)
+  io/image_io.cc
+  io/image_header.cc
+  geometry/homography.cc
+  planar/zernike.cc
+  planar/scale_space.cc
+  planar/planar_model.cc
+  planar/view_simulation.cc
+  planar/planar_recognizer.cc)
 target_include_directories(recognition_vision PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(recognition_vision
   PUBLIC opencv_core absl::status absl::statusor

@@ -1,9 +1,10 @@
-recog_add_test(zernike_test zernike_test.cc LIBS recognition_vision opencv_imgproc)
-recog_add_test(scale_space_test scale_space_test.cc LIBS recognition_vision opencv_imgcodecs)
-recog_add_test(homography_test homography_test.cc LIBS recognition_vision)
-recog_add_test(planar_model_test planar_model_test.cc LIBS recognition_vision)
-recog_add_test(image_io_test image_io_test.cc LIBS recognition_vision opencv_imgcodecs)
-recog_add_test(image_header_test image_header_test.cc LIBS recognition_vision opencv_imgcodecs)
-recog_add_test(planar_recognizer_test planar_recognizer_test.cc
+recog_add_test(image_io_test io/image_io_test.cc LIBS recognition_vision opencv_imgcodecs)
+recog_add_test(image_header_test io/image_header_test.cc LIBS recognition_vision opencv_imgcodecs)
+recog_add_test(homography_test geometry/homography_test.cc LIBS recognition_vision)
+recog_add_test(zernike_test planar/zernike_test.cc LIBS recognition_vision opencv_imgproc)
+recog_add_test(scale_space_test planar/scale_space_test.cc LIBS recognition_vision opencv_imgcodecs)
+recog_add_test(planar_model_test planar/planar_model_test.cc LIBS recognition_vision)
+recog_add_test(planar_recognizer_test planar/planar_recognizer_test.cc
   LIBS recognition_vision opencv_imgproc opencv_imgcodecs opencv_calib3d)
-recog_add_test(view_simulation_test view_simulation_test.cc LIBS recognition_vision opencv_imgproc)
+recog_add_test(view_simulation_test planar/view_simulation_test.cc
+  LIBS recognition_vision opencv_imgproc)

@@ -1,7 +1,7 @@
 // A learned planar object: local Zernike features of one frontal image, and the encoding that carries it
 // through the model store.
-#ifndef RECOGNITION_VISION_PLANAR_MODEL_H_
-#define RECOGNITION_VISION_PLANAR_MODEL_H_
+#ifndef RECOGNITION_VISION_PLANAR_PLANAR_MODEL_H_
+#define RECOGNITION_VISION_PLANAR_PLANAR_MODEL_H_
 
 #include <complex>
 #include <cstdint>
@@ -69,4 +69,4 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes);
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_PLANAR_MODEL_H_
+#endif  // RECOGNITION_VISION_PLANAR_PLANAR_MODEL_H_

@@ -1,4 +1,4 @@
-#include "vision/image_io.h"
+#include "vision/io/image_io.h"
 
 #include <cstdint>
 #include <string>

@@ -1,6 +1,6 @@
 // Turning bytes that arrive over the wire into 8-bit gray images the recognisers work on.
-#ifndef RECOGNITION_VISION_IMAGE_IO_H_
-#define RECOGNITION_VISION_IMAGE_IO_H_
+#ifndef RECOGNITION_VISION_IO_IMAGE_IO_H_
+#define RECOGNITION_VISION_IO_IMAGE_IO_H_
 
 #include <cstdint>
 #include <string_view>
@@ -28,4 +28,4 @@ absl::StatusOr<cv::Mat> GrayFromRaw(std::string_view bytes, PixelLayout layout, 
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_IMAGE_IO_H_
+#endif  // RECOGNITION_VISION_IO_IMAGE_IO_H_

@@ -1,4 +1,4 @@
-#include "vision/image_header.h"
+#include "vision/io/image_header.h"
 
 #include <cstdint>
 #include <limits>

@@ -1,4 +1,4 @@
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_recognizer.h"
 
 #include <algorithm>
 #include <chrono>
@@ -12,9 +12,9 @@
 #include <opencv2/flann.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "vision/scale_space.h"
-#include "vision/view_simulation.h"
-#include "vision/zernike.h"
+#include "vision/planar/scale_space.h"
+#include "vision/planar/view_simulation.h"
+#include "vision/planar/zernike.h"
 
 namespace vision {
 namespace {

@@ -1,11 +1,10 @@
 // Planar object recognition after Kim and Kweon (ICRA 2001): Harris corners in scale space, local
 // Zernike moments, probabilistic voting over all models at once, area-ratio outlier rejection, a robust
 // homography and verification. docs/architecture.md says where and why we depart from the paper.
-#ifndef RECOGNITION_VISION_PLANAR_RECOGNIZER_H_
-#define RECOGNITION_VISION_PLANAR_RECOGNIZER_H_
+#ifndef RECOGNITION_VISION_PLANAR_PLANAR_RECOGNIZER_H_
+#define RECOGNITION_VISION_PLANAR_PLANAR_RECOGNIZER_H_
 
 #include <array>
-#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,9 +12,10 @@
 #include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
-#include "vision/homography.h"
-#include "vision/planar_model.h"
-#include "vision/scale_space.h"
+#include "vision/geometry/homography.h"
+#include "vision/planar/planar_model.h"
+#include "vision/planar/scale_space.h"
+#include "vision/stop.h"
 
 namespace vision {
 
@@ -53,9 +53,6 @@ PlanarOptions PaperOptions();
 // `max_keypoints` (options.max_model_features when learning, max_scene_features in a scene). For
 // evaluation: recog-bench repeatability.
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_keypoints);
-
-// Polled inside long loops; returning true aborts the call with CANCELLED.
-using StopRequested = std::function<bool()>;
 
 // Learns a model from a frontal gray image of a planar object `width_m` metres wide.
 // INVALID_ARGUMENT if the image is empty or smaller than 32x32, width_m is not finite and > 0, or the
@@ -126,4 +123,4 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_PLANAR_RECOGNIZER_H_
+#endif  // RECOGNITION_VISION_PLANAR_PLANAR_RECOGNIZER_H_

@@ -1,4 +1,4 @@
-#include "vision/zernike.h"
+#include "vision/planar/zernike.h"
 
 #include <algorithm>
 #include <cassert>

@@ -1,4 +1,4 @@
-#include "vision/scale_space.h"
+#include "vision/planar/scale_space.h"
 
 #include <cmath>
 #include <map>

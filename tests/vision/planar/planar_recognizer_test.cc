@@ -1,4 +1,4 @@
-#include "vision/planar_recognizer.h"
+#include "vision/planar/planar_recognizer.h"
 
 #include <cmath>
 #include <fstream>

@@ -1,10 +1,10 @@
-#include "vision/image_io.h"
+#include "vision/io/image_io.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "vision/image_header.h"
+#include "vision/io/image_header.h"
 
 namespace vision {
 namespace {

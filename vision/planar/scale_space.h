@@ -1,7 +1,7 @@
 // Harris corners in a Gaussian scale space with characteristic-scale selection (Harris-Laplace,
 // Mikolajczyk and Schmid 2001), the interest points of Kim and Kweon section III-B.
-#ifndef RECOGNITION_VISION_SCALE_SPACE_H_
-#define RECOGNITION_VISION_SCALE_SPACE_H_
+#ifndef RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_
+#define RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_
 
 #include <vector>
 
@@ -58,4 +58,4 @@ class ScaleSpace {
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_SCALE_SPACE_H_
+#endif  // RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_

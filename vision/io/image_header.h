@@ -1,7 +1,7 @@
 // The size an encoded picture declares in its header, read without decoding a single pixel, so
 // that a picture too large to accept is refused before a decoder allocates or inflates anything.
-#ifndef RECOGNITION_VISION_IMAGE_HEADER_H_
-#define RECOGNITION_VISION_IMAGE_HEADER_H_
+#ifndef RECOGNITION_VISION_IO_IMAGE_HEADER_H_
+#define RECOGNITION_VISION_IO_IMAGE_HEADER_H_
 
 #include <cstdint>
 #include <string_view>
@@ -30,4 +30,4 @@ absl::StatusOr<ImageHeader> ReadImageHeader(std::string_view bytes);
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_IMAGE_HEADER_H_
+#endif  // RECOGNITION_VISION_IO_IMAGE_HEADER_H_

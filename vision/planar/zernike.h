@@ -2,8 +2,8 @@
 // V_nm = R_nm(rho) exp(i m theta), for 0 <= m <= n, n - m even. Rotating the pattern by alpha multiplies
 // Z_nm by exp(-i m alpha): magnitudes are rotation invariant, and phases are after subtracting m times a
 // reference angle.
-#ifndef RECOGNITION_VISION_ZERNIKE_H_
-#define RECOGNITION_VISION_ZERNIKE_H_
+#ifndef RECOGNITION_VISION_PLANAR_ZERNIKE_H_
+#define RECOGNITION_VISION_PLANAR_ZERNIKE_H_
 
 #include <complex>
 #include <span>
@@ -72,4 +72,4 @@ void PhaseDescriptor(std::span<const std::complex<float>> z, const ZernikeBasis&
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_ZERNIKE_H_
+#endif  // RECOGNITION_VISION_PLANAR_ZERNIKE_H_

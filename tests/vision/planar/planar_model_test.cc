@@ -1,4 +1,4 @@
-#include "vision/planar_model.h"
+#include "vision/planar/planar_model.h"
 
 #include <cmath>
 #include <limits>

@@ -1,4 +1,4 @@
-#include "vision/view_simulation.h"
+#include "vision/planar/view_simulation.h"
 
 #include <algorithm>
 #include <cmath>

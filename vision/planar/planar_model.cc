@@ -1,10 +1,10 @@
-#include "vision/planar_model.h"
+#include "vision/planar/planar_model.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "vision/binary_codec.h"
+#include "vision/io/binary_codec.h"
 
 namespace vision {
 namespace {

@@ -1,4 +1,4 @@
-#include "vision/homography.h"
+#include "vision/geometry/homography.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,13 +1,13 @@
 // Affine view simulation (ASIFT, Morel and Yu 2009): the model image as a camera tilted away from
 // its plane would see it, so that learning can add the features of views the detector and the
 // Zernike disk are not invariant to. Internal to vision/: LearnPlanarModel uses it.
-#ifndef RECOGNITION_VISION_VIEW_SIMULATION_H_
-#define RECOGNITION_VISION_VIEW_SIMULATION_H_
+#ifndef RECOGNITION_VISION_PLANAR_VIEW_SIMULATION_H_
+#define RECOGNITION_VISION_PLANAR_VIEW_SIMULATION_H_
 
 #include <opencv2/core/mat.hpp>
 #include <opencv2/core/matx.hpp>
 
-#include "vision/planar_model.h"
+#include "vision/planar/planar_model.h"
 
 namespace vision {
 
@@ -31,4 +31,4 @@ Point2d ApplyAffine(const cv::Matx23d& a, double x, double y);
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_VIEW_SIMULATION_H_
+#endif  // RECOGNITION_VISION_PLANAR_VIEW_SIMULATION_H_

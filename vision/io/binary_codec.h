@@ -1,8 +1,8 @@
 // Little-endian writer and bounds-checked reader for the model encodings (docs/model-formats.md).
 // The reader never reads past its input: every Read returns false instead, and the caller turns that
 // into an error.
-#ifndef RECOGNITION_VISION_BINARY_CODEC_H_
-#define RECOGNITION_VISION_BINARY_CODEC_H_
+#ifndef RECOGNITION_VISION_IO_BINARY_CODEC_H_
+#define RECOGNITION_VISION_IO_BINARY_CODEC_H_
 
 #include <bit>
 #include <cstdint>
@@ -65,4 +65,4 @@ class ByteReader {
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_BINARY_CODEC_H_
+#endif  // RECOGNITION_VISION_IO_BINARY_CODEC_H_

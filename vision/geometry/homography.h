@@ -1,6 +1,6 @@
 // Robust homography estimation for planar recognition, and the geometric tests around it.
-#ifndef RECOGNITION_VISION_HOMOGRAPHY_H_
-#define RECOGNITION_VISION_HOMOGRAPHY_H_
+#ifndef RECOGNITION_VISION_GEOMETRY_HOMOGRAPHY_H_
+#define RECOGNITION_VISION_GEOMETRY_HOMOGRAPHY_H_
 
 #include <array>
 #include <cstdint>
@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "vision/planar_model.h"
+#include "vision/planar/planar_model.h"
 
 namespace vision {
 
@@ -60,4 +60,4 @@ bool PlausibleOutline(const Homography& h, int model_width, int model_height, do
 
 }  // namespace vision
 
-#endif  // RECOGNITION_VISION_HOMOGRAPHY_H_
+#endif  // RECOGNITION_VISION_GEOMETRY_HOMOGRAPHY_H_
