@@ -4,6 +4,8 @@ add_library(recognition_service STATIC
   grpc_status.cc
   image_input.cc
   model_cache.cc
+  model_family.cc
+  planar_family.cc
   recognition_service.cc
   server.cc)
 target_include_directories(recognition_service PUBLIC ${CMAKE_SOURCE_DIR})

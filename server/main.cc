@@ -31,6 +31,8 @@ ABSL_FLAG(int, max_queue, 16, "heavy calls waiting for a slot; more are RESOURCE
 ABSL_FLAG(int, max_message_bytes, 64 << 20, "largest request or response message");
 ABSL_FLAG(int64_t, max_image_pixels, 40'000'000,
           "largest decoded input image; more is INVALID_ARGUMENT");
+ABSL_FLAG(int64_t, max_cloud_points, 5'000'000,
+          "most points in an input cloud or 3D file; more is INVALID_ARGUMENT");
 ABSL_FLAG(int, shutdown_grace_seconds, 10,
           "on SIGTERM/SIGINT, how long running calls may finish before they are cancelled");
 ABSL_FLAG(bool, log_rpcs, true, "log one line per call (method, status, ms) to stderr");
@@ -67,9 +69,11 @@ int main(int argc, char** argv) {
   const std::vector<char*> rest = absl::ParseCommandLine(argc, argv);
   if (rest.size() > 1) return Fail("usage", std::string("unexpected argument ") + rest[1]);
   if (absl::GetFlag(FLAGS_max_message_bytes) <= 0 || absl::GetFlag(FLAGS_max_image_pixels) <= 0 ||
+      absl::GetFlag(FLAGS_max_cloud_points) <= 0 ||
       absl::GetFlag(FLAGS_cache_bytes) < 0 || absl::GetFlag(FLAGS_max_queue) < 0 ||
       absl::GetFlag(FLAGS_max_concurrent) < 0 || absl::GetFlag(FLAGS_threads) < 0) {
-    return Fail("usage", "sizes and counts must not be negative, message and pixel limits > 0");
+    return Fail("usage",
+                "sizes and counts must not be negative, message, pixel and point limits > 0");
   }
 
   // Block the shutdown signals in every thread (gRPC's too, so it inherits the mask) and take them
@@ -84,7 +88,8 @@ int main(int argc, char** argv) {
   options.address = absl::GetFlag(FLAGS_address);
   options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   options.threads = absl::GetFlag(FLAGS_threads);
-  options.service.max_image_pixels = absl::GetFlag(FLAGS_max_image_pixels);
+  options.service.limits.max_image_pixels = absl::GetFlag(FLAGS_max_image_pixels);
+  options.service.limits.max_cloud_points = absl::GetFlag(FLAGS_max_cloud_points);
   options.service.cache_bytes = static_cast<size_t>(absl::GetFlag(FLAGS_cache_bytes));
   options.service.max_concurrent = absl::GetFlag(FLAGS_max_concurrent);
   options.service.max_queue = absl::GetFlag(FLAGS_max_queue);

@@ -1,9 +1,10 @@
-// Decoded planar models and the catalogues indexed from them, shared by every RPC of a server.
+// Decoded models and the indexes built from them, shared by every RPC of a server and every model
+// family.
 //
-// Keys are (object id, version): a stored version never changes, so a cached entry is never stale,
-// even when another process re-learns an object (that is a new version, a new key). A catalogue is
-// keyed by the exact set of (id, version) it indexes plus its descriptor kind. Deleted versions age
-// out. Internal to the service: it brings vision's (and OpenCV's) headers with it.
+// Keys name an (object id, version) or a set of them: a stored version never changes, so a cached
+// entry is never stale, even when another process re-learns an object (that is a new version, a
+// new key). Deleted versions age out. Each family prefixes its keys with its own name and keeps
+// one type under a key; Find checks the type anyway.
 #ifndef RECOGNITION_SERVER_MODEL_CACHE_H_
 #define RECOGNITION_SERVER_MODEL_CACHE_H_
 
@@ -12,47 +13,54 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
+#include <typeinfo>
 #include <unordered_map>
-#include <variant>
-#include <vector>
+#include <utility>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
 #include "store/model_store.h"
-#include "vision/planar/planar_model.h"
-#include "vision/planar/planar_recognizer.h"
 
 namespace server {
 
 class ModelCache {
  public:
-  // Holds up to about `capacity_bytes` of models and indexes, least recently used out first. An
-  // item larger than that is built and returned but not kept.
+  // Holds up to about `capacity_bytes`, least recently used out first. An item larger than that is
+  // not kept.
   explicit ModelCache(size_t capacity_bytes);
 
   ModelCache(const ModelCache&) = delete;
   ModelCache& operator=(const ModelCache&) = delete;
 
-  // The catalogue of `entries` (planar models, in id order) for `descriptor`, its entry keys the
-  // object ids. Missing models are read from `store` and decoded. A version deleted since `entries`
-  // was read is left out. DATA_LOSS and decoding errors name the object and version. Thread-safe.
-  absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> Catalogue(
-      store::ModelStore& store, const std::vector<store::CatalogueEntry>& entries,
-      vision::DescriptorKind descriptor);
+  // The value kept under `key` if it is a T (and marks it most recently used), else nullptr.
+  // Thread-safe.
+  template <typename T>
+  std::shared_ptr<const T> Find(const std::string& key) {
+    std::lock_guard lock(mu_);
+    const Item* item = FindLocked(key);
+    if (item == nullptr || *item->type != typeid(T)) return nullptr;
+    return std::static_pointer_cast<const T>(item->value);
+  }
+
+  // Keeps `value` under `key`, charged `bytes`. A key already present keeps its value (a concurrent
+  // miss got there first). Thread-safe.
+  template <typename T>
+  void Insert(std::string key, std::shared_ptr<const T> value, size_t bytes) {
+    InsertErased(std::move(key), std::move(value), typeid(T), bytes);
+  }
 
  private:
-  using Value = std::variant<std::shared_ptr<const vision::PlanarModel>,
-                             std::shared_ptr<const vision::PlanarCatalogue>>;
   struct Item {
     std::string key;
-    Value value;
+    std::shared_ptr<const void> value;
+    const std::type_info* type;
     size_t bytes;
   };
 
-  // nullptr result: a version deleted meanwhile.
-  absl::StatusOr<std::shared_ptr<const vision::PlanarModel>> Model(
-      store::ModelStore& store, const store::CatalogueEntry& entry);
-  const Value* Find(const std::string& key);  // marks it most recently used; mu_ held
-  void Insert(std::string key, Value value, size_t bytes);
+  const Item* FindLocked(const std::string& key);  // mu_ held
+  void InsertErased(std::string key, std::shared_ptr<const void> value, const std::type_info& type,
+                    size_t bytes);
 
   const size_t capacity_bytes_;
   std::mutex mu_;
@@ -60,6 +68,33 @@ class ModelCache {
   std::unordered_map<std::string, std::list<Item>::iterator> index_;  // guarded by mu_
   size_t bytes_ = 0;                                                  // guarded by mu_
 };
+
+// The decoded model of `entry`: from `cache`, or read from `store` and decoded by `decode` (a
+// callable std::string_view -> absl::StatusOr<T>), then kept under "<family>/<id>:<version>",
+// charged `memory_bytes(model)`. nullptr if the version was deleted meanwhile. DATA_LOSS naming the
+// object and version if the blob is damaged or does not decode: stored data, not a bad request.
+template <typename T, typename Decode, typename MemoryBytes>
+absl::StatusOr<std::shared_ptr<const T>> CachedModel(ModelCache& cache, store::ModelStore& store,
+                                                     const store::CatalogueEntry& entry,
+                                                     std::string_view family, Decode&& decode,
+                                                     MemoryBytes&& memory_bytes) {
+  std::string key = absl::StrCat(std::string(family), "/", entry.object.id, ":",
+                                 entry.model.version);
+  if (std::shared_ptr<const T> hit = cache.Find<T>(key)) return hit;
+  // Concurrent misses of one key both decode it; the work is wasted but the result is the same.
+  absl::StatusOr<std::string> blob = store.ReadBlob(entry.object.id, entry.model.version);
+  if (absl::IsNotFound(blob.status())) return std::shared_ptr<const T>();
+  const std::string what =
+      absl::StrCat("object ", entry.object.id, " version ", entry.model.version, ": ");
+  if (!blob.ok()) {
+    return absl::Status(blob.status().code(), what + std::string(blob.status().message()));
+  }
+  absl::StatusOr<T> model = decode(std::string_view(*blob));
+  if (!model.ok()) return absl::DataLossError(what + std::string(model.status().message()));
+  auto shared = std::make_shared<const T>(*std::move(model));
+  cache.Insert(std::move(key), shared, memory_bytes(*shared));
+  return shared;
+}
 
 }  // namespace server
 

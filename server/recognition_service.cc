@@ -17,10 +17,8 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/grpc_status.h"
-#include "server/image_input.h"
 #include "server/model_cache.h"
-#include "vision/planar/planar_model.h"
-#include "vision/planar/planar_recognizer.h"
+#include "server/planar_family.h"
 
 namespace server {
 
@@ -30,7 +28,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr char kPlanarKind[] = "planar_zernike";
 constexpr size_t kMaxNameChars = 128;
 constexpr uint32_t kDefaultPageSize = 100;
 constexpr uint32_t kMaxPageSize = 1000;
@@ -76,17 +73,6 @@ class CallStop {
   const grpc::ServerContext* context_;
 };
 
-// The CAD format as vision's model records it.
-std::string CadFormatName(rv1::MeshFormat format) {
-  switch (format) {
-    case rv1::MESH_FORMAT_PLY: return "ply";
-    case rv1::MESH_FORMAT_OBJ: return "obj";
-    case rv1::MESH_FORMAT_STL: return "stl";
-    case rv1::MESH_FORMAT_CAO: return "cao";
-    default: return "";
-  }
-}
-
 // Replaces a NOT_FOUND message with one naming what the caller asked for; other errors pass
 // through.
 absl::Status NamedNotFound(const absl::Status& status, absl::string_view what) {
@@ -95,6 +81,23 @@ absl::Status NamedNotFound(const absl::Status& status, absl::string_view what) {
 }
 
 std::string ObjectName(absl::string_view id) { return absl::StrCat("object \"", id, "\""); }
+
+std::string SourceName(rv1::LearnObjectRequest::SourceCase source) {
+  switch (source) {
+    case rv1::LearnObjectRequest::kPlanar: return "planar";
+    case rv1::LearnObjectRequest::kShape: return "shape";
+    case rv1::LearnObjectRequest::kViews: return "views";
+    default: return "unknown";
+  }
+}
+
+// FAILED_PRECONDITION unless `entry` was stored with the method `family` decodes.
+absl::Status CheckMethod(const ModelFamily& family, const store::CatalogueEntry& entry) {
+  if (entry.model.method == family.method()) return absl::OkStatus();
+  return absl::FailedPreconditionError(absl::StrCat(
+      ObjectName(entry.object.id), " version ", entry.model.version, " was stored with method ",
+      entry.model.method, "; this server reads ", std::string(family.method())));
+}
 
 absl::Status CheckName(absl::string_view name) {
   if (name.empty()) return absl::InvalidArgumentError("name is required (1 to 128 characters)");
@@ -117,38 +120,8 @@ absl::Status CheckName(absl::string_view name) {
   return absl::OkStatus();
 }
 
-absl::Status CheckPlanarSource(const rv1::PlanarSource& planar) {
-  if (!std::isfinite(planar.width_m()) || planar.width_m() <= 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("planar.width_m must be finite and > 0, got ", planar.width_m()));
-  }
-  const int n2 = planar.image_points_size();
-  const int n3 = planar.cad_points_size();
-  if (!((n2 == 0 && n3 == 0) || (n2 == 4 && n3 == 4))) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "planar.image_points and planar.cad_points must both have 0 or both 4 points, got ", n2,
-        " and ", n3));
-  }
-  for (const rv1::Point2& p : planar.image_points()) {
-    if (!std::isfinite(p.x()) || !std::isfinite(p.y())) {
-      return absl::InvalidArgumentError("planar.image_points must be finite");
-    }
-  }
-  for (const rv1::Point3& p : planar.cad_points()) {
-    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) {
-      return absl::InvalidArgumentError("planar.cad_points must be finite");
-    }
-  }
-  if (!planar.cad_model().data().empty() &&
-      planar.cad_model().format() == rv1::MESH_FORMAT_UNSPECIFIED) {
-    return absl::InvalidArgumentError("planar.cad_model.format is required with its data");
-  }
-  if (!planar.has_image()) return absl::InvalidArgumentError("planar.image is required");
-  return absl::OkStatus();
-}
-
 rv1::ModelKind KindToProto(absl::string_view kind) {
-  if (kind == kPlanarKind) return rv1::MODEL_KIND_PLANAR_ZERNIKE;
+  if (kind == "planar_zernike") return rv1::MODEL_KIND_PLANAR_ZERNIKE;
   if (kind == "shape_ppf") return rv1::MODEL_KIND_SHAPE_PPF;
   if (kind == "views_gmm") return rv1::MODEL_KIND_VIEWS_GMM;
   return rv1::MODEL_KIND_UNSPECIFIED;
@@ -182,32 +155,16 @@ void ModelToProto(const store::ModelRecord& model, absl::string_view kind, rv1::
   out.set_summary(model.summary);
 }
 
-void DetectionToProto(const vision::PlanarDetection& d, const store::CatalogueEntry& entry,
-                      rv1::Detection& out) {
-  rv1::ObjectRef& ref = *out.mutable_object();
-  ref.set_id(entry.object.id);
-  ref.set_name(entry.object.name);
-  ref.set_version(entry.model.version);
-  out.set_score(d.score);
-  out.set_present(d.present);
-  out.set_instance(d.present ? static_cast<uint32_t>(d.instance) : 0);
-  // An absent entry may carry no hypothesis at all; then it has no geometry to report.
-  if (d.inliers > 0) {
-    for (double h : d.homography) out.add_homography(h);
-    for (const vision::Point2d& p : d.outline) {
-      rv1::Point2& q = *out.add_outline();
-      q.set_x(p.x);
-      q.set_y(p.y);
-    }
-  }
-  out.set_inliers(static_cast<uint32_t>(std::max(0, d.inliers)));
-  out.set_matches(static_cast<uint32_t>(std::max(0, d.matches)));
-}
-
 // A page token is the last id of the previous page: a decimal store id.
 bool IsPageToken(absl::string_view token) {
   return !token.empty() && token.size() <= 20 &&
          std::all_of(token.begin(), token.end(), [](char c) { return absl::ascii_isdigit(c); });
+}
+
+std::vector<std::unique_ptr<ModelFamily>> MakeFamilies() {
+  std::vector<std::unique_ptr<ModelFamily>> families;
+  families.push_back(MakePlanarFamily());
+  return families;
 }
 
 std::shared_ptr<AdmissionGate> MakeGate(const ServiceOptions& options) {
@@ -223,13 +180,21 @@ std::shared_ptr<AdmissionGate> MakeGate(const ServiceOptions& options) {
 RecognitionService::RecognitionService(ServiceOptions options)
     : options_(std::move(options)),
       gate_(MakeGate(options_)),
-      cache_(std::make_unique<ModelCache>(options_.cache_bytes)) {}
+      cache_(std::make_unique<ModelCache>(options_.cache_bytes)),
+      families_(MakeFamilies()) {}
 
 RecognitionService::~RecognitionService() = default;
 
 void RecognitionService::AttachStore(std::shared_ptr<store::ModelStore> store) {
   std::lock_guard lock(store_mu_);
   store_ = std::move(store);
+}
+
+const ModelFamily* RecognitionService::FamilyOfKind(std::string_view kind) const {
+  for (const std::unique_ptr<ModelFamily>& family : families_) {
+    if (family->kind() == kind) return family.get();
+  }
+  return nullptr;
 }
 
 absl::StatusOr<std::shared_ptr<store::ModelStore>> RecognitionService::Store() const {
@@ -250,17 +215,13 @@ grpc::Status RecognitionService::Recognize(grpc::ServerContext* context,
                                            const rv1::RecognizeRequest* request,
                                            rv1::RecognizeResponse* response) {
   return Run(options_.log_rpcs, "Recognize",
-             [&] { return RecognizeImage(context, *request, *response); });
+             [&] { return RecognizeInput(context, *request, *response); });
 }
 
 grpc::Status RecognitionService::EstimatePose(grpc::ServerContext* context,
                                               const rv1::EstimatePoseRequest* request,
                                               rv1::EstimatePoseResponse* response) {
-  return Run(options_.log_rpcs, "EstimatePose", [] {
-    return absl::UnimplementedError(
-        "EstimatePose is not built yet: 6D pose estimation (planar homography decomposition with "
-        "intrinsics, point-pair-feature matching with ICP refinement) is missing");
-  });
+  return Run(options_.log_rpcs, "EstimatePose", [&] { return Pose(context, *request, *response); });
 }
 
 grpc::Status RecognitionService::TrackStream(
@@ -293,22 +254,21 @@ grpc::Status RecognitionService::DeleteObject(grpc::ServerContext* context,
 absl::Status RecognitionService::Learn(grpc::ServerContext* context,
                                        const rv1::LearnObjectRequest& request,
                                        rv1::LearnObjectResponse& response) {
-  switch (request.source_case()) {
-    case rv1::LearnObjectRequest::kPlanar:
-      break;
-    case rv1::LearnObjectRequest::kShape:
-      return absl::UnimplementedError(
-          "learning from a shape source: point-pair-feature models are not built yet");
-    case rv1::LearnObjectRequest::kViews:
-      return absl::UnimplementedError(
-          "learning from a views source: view-based Gaussian-mixture models are not built yet");
-    default:
-      return absl::InvalidArgumentError("source is required: planar, shape or views");
+  if (request.source_case() == rv1::LearnObjectRequest::SOURCE_NOT_SET) {
+    return absl::InvalidArgumentError("source is required: planar, shape or views");
   }
-  const rv1::PlanarSource& planar = request.planar();
-  if (absl::Status s = CheckPlanarSource(planar); !s.ok()) return s;
+  const ModelFamily* family = nullptr;
+  for (const std::unique_ptr<ModelFamily>& f : families_) {
+    if (f->LearnsFrom(request.source_case())) family = f.get();
+  }
+  if (family == nullptr) {
+    return absl::UnimplementedError(absl::StrCat(
+        "learning from a ", SourceName(request.source_case()), " source is not built yet"));
+  }
+  if (absl::Status s = family->CheckSource(request); !s.ok()) return s;
   absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
   if (!store.ok()) return store.status();
+  const std::string kind(family->kind());
 
   // Settle which object this is before the expensive part.
   std::string name = request.name();
@@ -328,10 +288,10 @@ absl::Status RecognitionService::Learn(grpc::ServerContext* context,
                                                      ObjectName(object->id), "'s name \"",
                                                      object->name, "\"; leave it empty or equal"));
     }
-    if (object->kind != kPlanarKind) {
-      return absl::FailedPreconditionError(absl::StrCat(ObjectName(object->id), " is of kind ",
-                                                        object->kind, ", not ", kPlanarKind,
-                                                        "; a planar source cannot add a version"));
+    if (object->kind != kind) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(ObjectName(object->id), " is of kind ", object->kind, ", not ", kind,
+                       "; this source cannot add a version to it"));
     }
     name = object->name;
   }
@@ -341,75 +301,47 @@ absl::Status RecognitionService::Learn(grpc::ServerContext* context,
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
 
-  absl::StatusOr<cv::Mat> gray =
-      GrayFromProto(planar.image(), "planar.image", options_.max_image_pixels);
-  if (!gray.ok()) return gray.status();
-  absl::StatusOr<vision::PlanarModel> model =
-      vision::LearnPlanarModel(*gray, planar.width_m(), vision::PlanarOptions{}, stop);
-  if (absl::IsCancelled(model.status())) return stop.Status();
-  if (!model.ok()) return model.status();
-  for (const rv1::Point2& p : planar.image_points()) model->image_points.push_back({p.x(), p.y()});
-  for (const rv1::Point3& p : planar.cad_points()) {
-    model->cad_points.push_back({p.x(), p.y(), p.z()});
-  }
-  model->cad_model = planar.cad_model().data();
-  model->cad_format = CadFormatName(planar.cad_model().format());
-
-  store::NewModel stored;
-  stored.method = std::string(vision::kPlanarModelMethod);
-  stored.parameters =
-      absl::StrCat("max_model_features=", vision::PlanarOptions{}.max_model_features);
-  stored.summary = absl::StrFormat("features=%d image=%dx%d width_m=%g", model->features.size(),
-                                   model->image_width, model->image_height, planar.width_m());
-  stored.blob = vision::EncodePlanarModel(*model);
+  absl::StatusOr<store::NewModel> stored = family->Learn(request, options_.limits, stop);
+  if (absl::IsCancelled(stored.status())) return stop.Status();
+  if (!stored.ok()) return stored.status();
   // Do not store what the caller will never hear about.
   if (stop()) return stop.Status();
   absl::StatusOr<store::ModelRecord> record =
-      request.object_id().empty() ? (*store)->CreateObject(name, kPlanarKind, stored)
-                                  : (*store)->AddVersion(request.object_id(), stored);
+      request.object_id().empty() ? (*store)->CreateObject(name, kind, *stored)
+                                  : (*store)->AddVersion(request.object_id(), *stored);
   if (!record.ok()) return NamedNotFound(record.status(), ObjectName(request.object_id()));
 
   rv1::ObjectRef& ref = *response.mutable_object();
   ref.set_id(record->object_id);
   ref.set_name(name);
   ref.set_version(record->version);
-  ModelToProto(*record, kPlanarKind, *response.mutable_model());
+  ModelToProto(*record, kind, *response.mutable_model());
   response.set_learn_ms(MsSince(start));
   return absl::OkStatus();
 }
 
-absl::Status RecognitionService::RecognizeImage(grpc::ServerContext* context,
+absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
                                                 const rv1::RecognizeRequest& request,
                                                 rv1::RecognizeResponse& response) {
-  switch (request.input_case()) {
-    case rv1::RecognizeRequest::kImage:
-      break;
-    case rv1::RecognizeRequest::kCloud:
-      return absl::UnimplementedError(
-          "recognition in point clouds: point-pair-feature models are not built yet");
-    case rv1::RecognizeRequest::kDepth:
-      return absl::UnimplementedError(
-          "recognition in depth images: point-pair-feature models are not built yet");
-    default:
-      return absl::InvalidArgumentError("input is required: image, cloud or depth");
+  if (request.input_case() == rv1::RecognizeRequest::INPUT_NOT_SET) {
+    return absl::InvalidArgumentError("input is required: image, cloud, depth or cloud_file");
   }
-  vision::PlanarOptions options;
-  switch (request.planar_pipeline()) {
-    case rv1::PLANAR_PIPELINE_DEFAULT:
-      break;
-    case rv1::PLANAR_PIPELINE_PAPER:
-      options = vision::PaperOptions();
-      break;
-    default:
-      return absl::InvalidArgumentError(
-          absl::StrCat("planar_pipeline: unknown value ", request.planar_pipeline()));
+  // One family recognises in each kind of input.
+  const ModelFamily* family = nullptr;
+  for (const std::unique_ptr<ModelFamily>& f : families_) {
+    if (f->Accepts(request.input_case())) family = f.get();
   }
+  if (family == nullptr) {
+    return absl::UnimplementedError(
+        "recognition in point clouds and depth images: point-pair-feature models are not built yet");
+  }
+  if (absl::Status s = family->CheckRecognize(request); !s.ok()) return s;
   if (request.max_instances() > kMaxMaxInstances) {
     return absl::InvalidArgumentError(absl::StrCat("max_instances: at most ", kMaxMaxInstances,
                                                    ", got ", request.max_instances()));
   }
-  options.max_instances = static_cast<int>(request.max_instances() == 0 ? kDefaultMaxInstances
-                                                                        : request.max_instances());
+  const uint32_t max_instances =
+      request.max_instances() == 0 ? kDefaultMaxInstances : request.max_instances();
 
   absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
   if (!store.ok()) return store.status();
@@ -427,14 +359,10 @@ absl::Status RecognitionService::RecognizeImage(grpc::ServerContext* context,
   }
   std::vector<store::CatalogueEntry> entries;
   for (store::CatalogueEntry& e : *all) {
-    if (e.object.kind != kPlanarKind || (!wanted.empty() && !wanted.contains(e.object.id))) {
+    if (e.object.kind != family->kind() || (!wanted.empty() && !wanted.contains(e.object.id))) {
       continue;
     }
-    if (e.model.method != vision::kPlanarModelMethod) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          ObjectName(e.object.id), " version ", e.model.version, " was stored with method ",
-          e.model.method, "; this server reads ", std::string(vision::kPlanarModelMethod)));
-    }
+    if (absl::Status s = CheckMethod(*family, e); !s.ok()) return s;
     entries.push_back(std::move(e));
   }
 
@@ -442,34 +370,55 @@ absl::Status RecognitionService::RecognizeImage(grpc::ServerContext* context,
   absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
+  const FamilyCall call{**store, *cache_, options_.limits, stop};
+  const absl::Status status = family->Recognize(call, entries, request, max_instances, response);
+  if (absl::IsCancelled(status)) return stop.Status();
+  if (!status.ok()) return status;
+  response.mutable_timings()->set_total_ms(MsSince(start));
+  return absl::OkStatus();
+}
 
-  absl::StatusOr<cv::Mat> gray = GrayFromProto(request.image(), "image", options_.max_image_pixels);
-  if (!gray.ok()) return gray.status();
-  rv1::Timings& timings = *response.mutable_timings();
-  timings.set_decode_ms(MsSince(start));
-  if (entries.empty()) {
-    timings.set_total_ms(MsSince(start));
-    return absl::OkStatus();
+absl::Status RecognitionService::Pose(grpc::ServerContext* context,
+                                      const rv1::EstimatePoseRequest& request,
+                                      rv1::EstimatePoseResponse& response) {
+  if (request.object_id().empty()) return absl::InvalidArgumentError("object_id is required");
+  if (request.input_case() == rv1::EstimatePoseRequest::INPUT_NOT_SET) {
+    return absl::InvalidArgumentError("input is required: image, cloud, depth or cloud_file");
   }
-
-  absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
-      cache_->Catalogue(**store, entries, options.descriptor);
-  if (!catalogue.ok()) return catalogue.status();
-  absl::StatusOr<vision::PlanarRecognition> result =
-      vision::RecognizePlanar(**catalogue, *gray, options, stop);
-  if (absl::IsCancelled(result.status())) return stop.Status();
-  if (!result.ok()) return result.status();
-
-  std::unordered_map<std::string_view, const store::CatalogueEntry*> by_id;
-  for (const store::CatalogueEntry& e : entries) by_id.emplace(e.object.id, &e);
-  for (const vision::PlanarDetection& d : result->detections) {
-    const std::string& id = (*catalogue)->entries().at(static_cast<size_t>(d.entry)).key;
-    DetectionToProto(d, *by_id.at(id), *response.add_detections());
+  if (request.max_instances() > kMaxMaxInstances) {
+    return absl::InvalidArgumentError(absl::StrCat("max_instances: at most ", kMaxMaxInstances,
+                                                   ", got ", request.max_instances()));
   }
-  timings.set_features_ms(result->timings.features_ms);
-  timings.set_match_ms(result->timings.match_ms);
-  timings.set_verify_ms(result->timings.verify_ms);
-  timings.set_total_ms(MsSince(start));
+  absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
+  if (!store.ok()) return store.status();
+  const std::string what = ObjectName(request.object_id());
+  absl::StatusOr<store::ObjectRecord> object = (*store)->GetObject(request.object_id());
+  if (!object.ok()) return NamedNotFound(object.status(), what);
+  absl::StatusOr<std::vector<store::ModelRecord>> versions = (*store)->ListVersions(object->id);
+  if (!versions.ok()) return NamedNotFound(versions.status(), what);
+  const uint32_t version = request.version() == 0 ? object->latest_version : request.version();
+  auto model = std::find_if(versions->begin(), versions->end(),
+                            [&](const store::ModelRecord& m) { return m.version == version; });
+  if (model == versions->end()) {
+    return absl::NotFoundError(absl::StrCat(what, " version ", version, " not found"));
+  }
+  const store::CatalogueEntry entry{*object, *model};
+  const ModelFamily* family = FamilyOfKind(object->kind);
+  if (family == nullptr) {
+    return absl::UnimplementedError(absl::StrCat(what, " is of kind ", object->kind,
+                                                 ", which this server cannot estimate poses of"));
+  }
+  if (absl::Status s = CheckMethod(*family, entry); !s.ok()) return s;
+
+  const CallStop stop(context);
+  absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
+  if (!ticket.ok()) return ticket.status();
+  const Clock::time_point start = Clock::now();
+  const FamilyCall call{**store, *cache_, options_.limits, stop};
+  const absl::Status status = family->EstimatePose(call, entry, request, response);
+  if (absl::IsCancelled(status)) return stop.Status();
+  if (!status.ok()) return NamedNotFound(status, absl::StrCat(what, " version ", version));
+  response.mutable_timings()->set_total_ms(MsSince(start));
   return absl::OkStatus();
 }
 

@@ -1,5 +1,6 @@
-// recognition.v1.Recognition over the model store and vision: converts messages, checks input,
-// calls the core. No OpenCV in this header.
+// recognition.v1.Recognition over the model store and vision: settles names, versions, the
+// catalogue and admission, and hands the rest to the model family the request selects
+// (server/model_family.h). No OpenCV in this header.
 #ifndef RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
 #define RECOGNITION_SERVER_RECOGNITION_SERVICE_H_
 
@@ -7,19 +8,20 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string_view>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "recognition/v1/recognition.grpc.pb.h"
 #include "server/admission_gate.h"
+#include "server/model_family.h"
 #include "store/model_store.h"
 
 namespace server {
 
-class ModelCache;
-
 struct ServiceOptions {
-  // Decoded input images above this many pixels are INVALID_ARGUMENT.
-  int64_t max_image_pixels = 40'000'000;
+  // Inputs beyond these (decoded image pixels, cloud points) are INVALID_ARGUMENT.
+  InputLimits limits;
   // Decoded models and catalogue indexes kept in memory.
   size_t cache_bytes = size_t{256} << 20;
   // Heavy calls (LearnObject, Recognize) running at once (0: one per hardware thread) and waiting.
@@ -70,13 +72,17 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
 
  private:
   absl::StatusOr<std::shared_ptr<store::ModelStore>> Store() const;
+  // The family of objects of `kind`, or nullptr.
+  const ModelFamily* FamilyOfKind(std::string_view kind) const;
 
   absl::Status Learn(grpc::ServerContext* context,
                      const recognition::v1::LearnObjectRequest& request,
                      recognition::v1::LearnObjectResponse& response);
-  absl::Status RecognizeImage(grpc::ServerContext* context,
+  absl::Status RecognizeInput(grpc::ServerContext* context,
                               const recognition::v1::RecognizeRequest& request,
                               recognition::v1::RecognizeResponse& response);
+  absl::Status Pose(grpc::ServerContext* context, const recognition::v1::EstimatePoseRequest& request,
+                    recognition::v1::EstimatePoseResponse& response);
   absl::Status List(const recognition::v1::ListObjectsRequest& request,
                     recognition::v1::ListObjectsResponse& response);
   absl::Status Get(const recognition::v1::GetObjectRequest& request,
@@ -87,6 +93,7 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
   const ServiceOptions options_;
   const std::shared_ptr<AdmissionGate> gate_;
   const std::unique_ptr<ModelCache> cache_;
+  const std::vector<std::unique_ptr<ModelFamily>> families_;
   mutable std::mutex store_mu_;
   std::shared_ptr<store::ModelStore> store_;  // guarded by store_mu_
 };

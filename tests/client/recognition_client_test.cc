@@ -73,7 +73,7 @@ TEST_F(RecognitionClientTest, ErrorsKeepCodeAndMessage) {
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(missing.status().message().find("31337"), absl::string_view::npos);
 
-  EXPECT_EQ(client.EstimatePose({}).status().code(), absl::StatusCode::kUnimplemented);
+  EXPECT_EQ(client.EstimatePose({}).status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(client.LearnObject({}).status().code(), absl::StatusCode::kInvalidArgument);
 }
 

@@ -30,7 +30,7 @@ class ServiceTest : public ::testing::Test {
 
   static server::ServerOptions Options() {
     server::ServerOptions options = testing_server::QuietOptions();
-    options.service.max_image_pixels = kTestMaxPixels;
+    options.service.limits.max_image_pixels = kTestMaxPixels;
     return options;
   }
 
@@ -257,7 +257,7 @@ TEST_F(ServiceTest, LearnShapeAndViewsAreUnimplemented) {
   rv1::LearnObjectResponse response;
   grpc::Status status = Learn(shape, &response);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_NE(status.error_message().find("point-pair-feature"), std::string::npos);
+  EXPECT_NE(status.error_message().find("shape"), std::string::npos);
 
   rv1::LearnObjectRequest views;
   views.set_name("bracket");
@@ -366,13 +366,29 @@ TEST_F(ServiceTest, MessagesAboveMaxMessageBytesAreResourceExhausted) {
 // --- EstimatePose, TrackStream
 // ---------------------------------------------------------------------
 
-TEST_F(ServiceTest, EstimatePoseIsUnimplemented) {
-  grpc::ClientContext context;
+TEST_F(ServiceTest, EstimatePoseChecksItsRequest) {
+  const rv1::ObjectRef ref = LearnTextured("poster", 12);
+  const auto pose_code = [&](const rv1::EstimatePoseRequest& request) {
+    grpc::ClientContext context;
+    rv1::EstimatePoseResponse response;
+    return stub_->EstimatePose(&context, request, &response);
+  };
   rv1::EstimatePoseRequest request;
-  rv1::EstimatePoseResponse response;
-  grpc::Status status = stub_->EstimatePose(&context, request, &response);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_NE(status.error_message().find("EstimatePose"), std::string::npos);
+  EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::INVALID_ARGUMENT);  // no object
+  request.set_object_id(ref.id());
+  EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::INVALID_ARGUMENT);  // no input
+  *request.mutable_image()->mutable_encoded()->mutable_data() =
+      EncodePng(TexturedImage(320, 240, 12));
+  request.set_version(7);
+  EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::NOT_FOUND);
+  request.set_version(0);
+  request.set_object_id("31337");
+  EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::NOT_FOUND);
+  // The planar pose (from the homography and intrinsics) is not built yet, and says so.
+  request.set_object_id(ref.id());
+  const grpc::Status planar = pose_code(request);
+  EXPECT_EQ(planar.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_NE(planar.error_message().find("planar"), std::string::npos);
 }
 
 TEST_F(ServiceTest, TrackStreamIsUnimplemented) {
