@@ -21,8 +21,31 @@ target_link_libraries(recog_bench_planar
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_features2d opencv_flann opencv_calib3d
           absl::str_format)
 
+# The 3D suite: synthetic depth scenes, Mian/Stanford loaders, OpenCV's PPF3DDetector as the peer.
+# PCL (for the Kinect PCD) stays private like in vision/.
+add_library(recog_bench_ppf STATIC
+  ppf_scenes.cc
+  ppf_datasets.cc
+  ppf_eval.cc
+  ppf_opencv_pipeline.cc
+  ppf_runner.cc)
+target_include_directories(recog_bench_ppf PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(recog_bench_ppf PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(recog_bench_ppf
+  PUBLIC Eigen3::Eigen absl::status absl::statusor
+  PRIVATE opencv_core opencv_surface_matching absl::strings absl::str_format ${PCL_LIBRARIES})
+# Ours needs the shape library (vision/shape/ppf_matcher.h); off only while it is being written.
+option(RECOG_BENCH_PPF_OURS "recog-bench ppf runs our recogniser" ON)
+if(RECOG_BENCH_PPF_OURS)
+  target_sources(recog_bench_ppf PRIVATE ppf_ours_pipeline.cc)
+  target_compile_definitions(recog_bench_ppf PRIVATE RECOG_BENCH_HAVE_OURS)
+  target_link_libraries(recog_bench_ppf PRIVATE recognition_vision_shape)
+endif()
+
 add_executable(recog-bench recog_bench_main.cc)
-target_link_libraries(recog-bench PRIVATE recog_bench_planar opencv_core)
+target_compile_definitions(recog-bench PRIVATE
+  RECOG_SURFACE_MATCHING_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}/../surface_matching/data")
+target_link_libraries(recog-bench PRIVATE recog_bench_planar recog_bench_ppf opencv_core)
 
 add_executable(recog-microbench planar_microbench.cc)
 target_link_libraries(recog-microbench PRIVATE

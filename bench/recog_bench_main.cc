@@ -12,6 +12,7 @@
 
 #include "bench/planar_report.h"
 #include "bench/planar_runner.h"
+#include "bench/ppf_runner.h"
 #include "bench/repeatability.h"
 
 namespace {
@@ -20,6 +21,30 @@ constexpr std::string_view kUsage =
     "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--shared-data DIR]\n"
     "                          [--opencv-data DIR] [--quick] [--ablation]\n"
     "       recog-bench repeatability [--json FILE] [--opencv-data DIR] [--quick]\n"
+    "       recog-bench ppf [--json FILE] [--shared-data DIR] [--surface-data DIR]\n"
+    "                       [--quick] [--tuning] [--sweep] [--pipeline ours|opencv]...\n"
+    "       recog-bench ppf --model F --scene F --gt F [--units mm|m] [--json FILE]\n"
+    "\n"
+    "ppf: our shape recogniser (RecognizeShape, default options) and OpenCV's\n"
+    "PPF3DDetector(0.05, 0.05) + match(1/40, 0.05) + ICP(100, 0.005, 2.5, 8) on its top 2\n"
+    "(its ppf_load_match sample, trained at 0.05 instead of the sample's 0.025 for time),\n"
+    "one thread each, on: synthetic Primitives and Household depth scenes (640x480, f 525;\n"
+    "1 and 2 instances, distractors, table or bin; noise 1.5 / 0.7 % of the diameter),\n"
+    "Mian rs1, the Stanford Retrieval scenes and object-absent real scenes. Pose correct:\n"
+    "t < diameter / 10 and R < 12 deg, symmetry-aware; see bench/ppf_eval.h. OpenCV is not\n"
+    "decisive: any pose it returns counts, so its false-positive rate is by construction.\n"
+    "Scene normals: ours estimates its own; OpenCV gets computeNormalsPC3d (6 neighbours,\n"
+    "flipped toward the sensor); Mian's file normals go to both.\n"
+    "  --json FILE         also write the figures as JSON\n"
+    "  --shared-data DIR   holds 3d/ (default $RECOG_SHARED_DATA, else ../shared/data)\n"
+    "  --surface-data DIR  opencv-doc surface_matching/data (the full rs1_normals.ply)\n"
+    "  --quick             3 scenes per synthetic object, Mian parasaurolophus on the 12k rs1\n"
+    "  --tuning            the synthetic tuning seeds (0-24) instead of the test seeds (1000-)\n"
+    "  --sweep             also both pipelines over ddist x scene sampling (tuning scenes and\n"
+    "                      the 12k rs1), recall vs ms, in the JSON under \"sweep\"\n"
+    "  --pipeline NAME     run only this pipeline (repeatable; default both)\n"
+    "  --model/--scene/--gt  one Mian-format case (PLY with normals, .xf p_scene = T p_model)\n"
+    "  --units mm|m        of those files (default mm)\n"
     "\n"
     "repeatability: how many of our corners and of SIFT's keypoints in each synthetic model\n"
     "image are found again where the exact homography puts them, per condition (scale,\n"
@@ -113,6 +138,59 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
   return WriteJson(json_path, bench::PlanarJson(*result, {command, options.quick}));
 }
 
+int RunPpf(const std::vector<std::string_view>& args, const std::string& command) {
+  bench::PpfBenchOptions options;
+  options.shared_data = DefaultSharedData();
+  options.opencv_surface_data = RECOG_SURFACE_MATCHING_DATA_DIR;
+  std::string json_path;
+  std::vector<std::string> pipelines;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--quick") {
+      options.quick = true;
+    } else if (a == "--tuning") {
+      options.tuning = true;
+    } else if (a == "--sweep") {
+      options.sweep = true;
+    } else if (a == "--json" || a == "--shared-data" || a == "--surface-data" || a == "--model" ||
+               a == "--scene" || a == "--gt" || a == "--units" || a == "--pipeline") {
+      if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
+      const std::string_view v = args[++i];
+      if (a == "--json") json_path = v;
+      if (a == "--shared-data") options.shared_data = v;
+      if (a == "--surface-data") options.opencv_surface_data = v;
+      if (a == "--model") options.model = v;
+      if (a == "--scene") options.scene = v;
+      if (a == "--gt") options.gt = v;
+      if (a == "--pipeline") {
+        if (v != "ours" && v != "opencv") return Usage("--pipeline is ours or opencv");
+        pipelines.emplace_back(v);
+      }
+      if (a == "--units") {
+        if (v != "mm" && v != "m") return Usage("--units is mm or m");
+        options.metres_per_unit = v == "mm" ? 0.001 : 1.0;
+      }
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+  if (!pipelines.empty()) options.pipelines = pipelines;
+  const int given = !options.model.empty() + !options.scene.empty() + !options.gt.empty();
+  if (given != 0 && given != 3) return Usage("--model, --scene and --gt go together");
+
+  absl::StatusOr<bench::PpfBenchResult> result = bench::RunPpfBench(options, std::cerr);
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  bench::PrintPpfTable(*result, std::cout);
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, bench::PpfJson(*result, command, options.quick));
+}
+
 }  // namespace
 
 int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::string& command) {
@@ -163,6 +241,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
+  if (args[0] == "ppf") return RunPpf({args.begin() + 1, args.end()}, command);
   if (args[0] == "repeatability") {
     return RunRepeatabilitySuite({args.begin() + 1, args.end()}, command);
   }

@@ -11,6 +11,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -18,8 +19,10 @@
 #include "absl/strings/strip.h"
 #include "absl/time/time.h"
 #include "client/annotate.h"
+#include "client/annotate_cloud.h"
 #include "client/cli_args.h"
 #include "client/recognition_client.h"
+#include "vision/shape/shape_input.h"
 
 namespace {
 
@@ -32,8 +35,16 @@ commands:
   learn --name NAME --width-m W [--object-id ID] IMAGE
                             learn a planar object from a frontal, cropped image W metres wide
                             (--object-id: add a new version to that object)
+  learn --name NAME --mesh FILE [--units m|mm] [--object-id ID]
+                            learn a 3D object from a mesh or point cloud (PLY, OBJ, STL, PCD)
   recognize [--annotate OUT.png] [--pipeline paper|default] [--object-id ID]... IMAGE
                             find catalogue objects in IMAGE (--object-id: only those)
+  recognize --cloud FILE [--units m|mm] [--annotate OUT.ply] [--object-id ID]...
+                            find 3D catalogue objects and their poses in a PLY or PCD scene
+                            (camera frame); --annotate writes the scene with the models placed
+  pose --object-id ID --cloud FILE [--units m|mm] [--version N] [--max-instances N]
+       [--annotate OUT.ply]
+                            the 6D pose of every instance of one 3D object
   list                      every object in the catalogue
   get ID | get --name NAME  one object and its versions
   delete ID [--version N]   delete an object, or only its version N
@@ -42,6 +53,7 @@ commands:
 
 --server defaults to $RECOG_SERVER, else localhost:50051. --deadline defaults to 60 seconds.
 --json prints the response as protobuf JSON (proto field names, defaults included).
+--units: the file's unit (scanner files such as the Mian set are in mm); default m.
 exit status: 0 done, 1 the call or a file failed, 2 bad usage.
 )";
 
@@ -90,6 +102,66 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
   return std::move(bytes).str();
 }
 
+// The 3D file format its extension names.
+absl::StatusOr<rv1::MeshFormat> FormatOf(const std::string& path) {
+  const std::string lower = absl::AsciiStrToLower(path);
+  if (absl::EndsWith(lower, ".ply")) return rv1::MESH_FORMAT_PLY;
+  if (absl::EndsWith(lower, ".obj")) return rv1::MESH_FORMAT_OBJ;
+  if (absl::EndsWith(lower, ".stl")) return rv1::MESH_FORMAT_STL;
+  if (absl::EndsWith(lower, ".pcd")) return rv1::MESH_FORMAT_PCD;
+  return absl::InvalidArgumentError(
+      absl::StrCat(path, ": not a 3D file recog knows (.ply, .obj, .stl or .pcd)"));
+}
+
+// Metres per unit of --units (default metres).
+absl::StatusOr<double> UnitOf(const cli::Args& args) {
+  const std::string units = args.Last("units").value_or("m");
+  if (units == "m") return 1.0;
+  if (units == "mm") return 0.001;
+  return absl::InvalidArgumentError(absl::StrCat("--units: m or mm, not ", units));
+}
+
+// The 3D file `path` as the API carries it, or a usage problem (first) or a file error.
+struct FileRead {
+  std::string usage;
+  absl::Status status;
+  rv1::Mesh mesh;
+};
+
+FileRead Read3dFile(const std::string& path, const cli::Args& args) {
+  FileRead read;
+  absl::StatusOr<rv1::MeshFormat> format = FormatOf(path);
+  absl::StatusOr<double> unit = UnitOf(args);
+  if (!format.ok() || !unit.ok()) {
+    read.usage = std::string((format.ok() ? unit.status() : format.status()).message());
+    return read;
+  }
+  absl::StatusOr<std::string> bytes = ReadFile(path);
+  if (!bytes.ok()) {
+    read.status = bytes.status();
+    return read;
+  }
+  read.mesh.set_format(*format);
+  read.mesh.set_unit_m(*unit);
+  *read.mesh.mutable_data() = *std::move(bytes);
+  return read;
+}
+
+// Writes --annotate OUT.ply: the scene file read here as the server reads it, with the models.
+absl::Status AnnotateCloud(const rv1::Mesh& scene_file,
+                           const std::vector<rv1::Detection>& detections,
+                           const std::string& path) {
+  const vision::ShapeFileFormat format =
+      scene_file.format() == rv1::MESH_FORMAT_PCD   ? vision::ShapeFileFormat::kPcd
+      : scene_file.format() == rv1::MESH_FORMAT_OBJ ? vision::ShapeFileFormat::kObj
+      : scene_file.format() == rv1::MESH_FORMAT_STL ? vision::ShapeFileFormat::kStl
+                                                    : vision::ShapeFileFormat::kPly;
+  absl::StatusOr<vision::ShapeFile> scene =
+      vision::ReadShapeFile(scene_file.data(), format, scene_file.unit_m());
+  if (!scene.ok()) return scene.status();
+  return cli::WriteAnnotatedCloud(scene->cloud, detections, path);
+}
+
 std::string KindName(rv1::ModelKind kind) {
   return absl::AsciiStrToLower(absl::StripPrefix(rv1::ModelKind_Name(kind), "MODEL_KIND_"));
 }
@@ -99,28 +171,8 @@ std::string TimeText(const google::protobuf::Timestamp& t) {
                           absl::LocalTimeZone());
 }
 
-int Learn(const Session& session, const std::vector<std::string>& argv) {
-  absl::StatusOr<cli::Args> args =
-      cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id"}});
-  if (!args.ok()) return Usage(args.status().message());
-  if (args->operands.size() != 1) return Usage("learn needs exactly one IMAGE");
-  const std::optional<std::string> width = args->Last("width-m");
-  rv1::LearnObjectRequest request;
-  request.set_name(args->Last("name").value_or(""));
-  request.set_object_id(args->Last("object-id").value_or(""));
-  if (request.name().empty() && request.object_id().empty()) return Usage("learn needs --name");
-  double width_m = 0;
-  if (!width.has_value()) return Usage("learn needs --width-m");
-  if (!absl::SimpleAtod(*width, &width_m)) {
-    return Usage(absl::StrCat("--width-m: not a number: ", *width));
-  }
-  const std::string& path = args->operands[0];
-  absl::StatusOr<std::string> image = ReadFile(path);
-  if (!image.ok()) return Failed(image.status());
-  rv1::PlanarSource& planar = *request.mutable_planar();
-  planar.set_width_m(width_m);
-  *planar.mutable_image()->mutable_encoded()->mutable_data() = *std::move(image);
-
+int SendLearn(const Session& session, const rv1::LearnObjectRequest& request,
+              const std::string& path) {
   Progress(absl::StrCat("learning from ", path, "..."));
   absl::StatusOr<rv1::LearnObjectResponse> response = session.client.LearnObject(request);
   if (!response.ok()) return Failed(response.status());
@@ -135,34 +187,115 @@ int Learn(const Session& session, const std::vector<std::string>& argv) {
   return 0;
 }
 
-void PrintDetections(const rv1::RecognizeResponse& response) {
+int Learn(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args =
+      cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id", "mesh", "units"}});
+  if (!args.ok()) return Usage(args.status().message());
+  const std::optional<std::string> width = args->Last("width-m");
+  const std::optional<std::string> mesh = args->Last("mesh");
+  rv1::LearnObjectRequest request;
+  request.set_name(args->Last("name").value_or(""));
+  request.set_object_id(args->Last("object-id").value_or(""));
+  if (request.name().empty() && request.object_id().empty()) return Usage("learn needs --name");
+  if (mesh.has_value()) {
+    if (width.has_value()) return Usage("--width-m is for images; a --mesh has its own size");
+    if (!args->operands.empty()) return Usage("learn --mesh FILE takes no IMAGE");
+    FileRead read = Read3dFile(*mesh, *args);
+    if (!read.usage.empty()) return Usage(read.usage);
+    if (!read.status.ok()) return Failed(read.status);
+    *request.mutable_shape()->mutable_mesh() = std::move(read.mesh);
+    return SendLearn(session, request, *mesh);
+  }
+  if (args->Last("units").has_value()) return Usage("--units goes with --mesh");
+  if (args->operands.size() != 1) return Usage("learn needs exactly one IMAGE (or --mesh FILE)");
+  double width_m = 0;
+  if (!width.has_value()) return Usage("learn needs --width-m");
+  if (!absl::SimpleAtod(*width, &width_m)) {
+    return Usage(absl::StrCat("--width-m: not a number: ", *width));
+  }
+  const std::string& path = args->operands[0];
+  absl::StatusOr<std::string> image = ReadFile(path);
+  if (!image.ok()) return Failed(image.status());
+  rv1::PlanarSource& planar = *request.mutable_planar();
+  planar.set_width_m(width_m);
+  *planar.mutable_image()->mutable_encoded()->mutable_data() = *std::move(image);
+  return SendLearn(session, request, path);
+}
+
+// One table, a row per detection and under a row with a pose, the pose.
+void PrintDetectionTable(const google::protobuf::RepeatedPtrField<rv1::Detection>& detections) {
   std::printf("%-8s %-24s %4s %-7s %6s %4s %7s %7s\n", "ID", "NAME", "VER", "PRESENT", "SCORE",
               "INST", "INLIERS", "MATCHES");
-  for (const rv1::Detection& d : response.detections()) {
+  for (const rv1::Detection& d : detections) {
     std::printf("%-8s %-24s %4u %-7s %6.3f %4u %7u %7u\n", d.object().id().c_str(),
                 d.object().name().c_str(), d.object().version(), d.present() ? "yes" : "no",
                 d.score(), d.instance(), d.inliers(), d.matches());
+    const rv1::Pose& pose = d.pose();
+    if (d.present() && pose.rotation_size() == 9 && pose.translation_size() == 3) {
+      const auto& r = pose.rotation();
+      std::printf("         t = (%.4f, %.4f, %.4f) m  R = [%.4f %.4f %.4f; %.4f %.4f %.4f; "
+                  "%.4f %.4f %.4f]\n",
+                  pose.translation(0), pose.translation(1), pose.translation(2), r[0], r[1], r[2],
+                  r[3], r[4], r[5], r[6], r[7], r[8]);
+    }
   }
-  const rv1::Timings& t = response.timings();
+}
+
+void PrintTimings(const rv1::Timings& t) {
   std::printf(
       "timings: decode %.1f ms, features %.1f ms, match %.1f ms, verify %.1f ms, total %.1f ms\n",
       t.decode_ms(), t.features_ms(), t.match_ms(), t.verify_ms(), t.total_ms());
 }
 
+// `recognize --cloud FILE`: the 3D path.
+int RecognizeCloud(const Session& session, const cli::Args& args, rv1::RecognizeRequest& request) {
+  if (!args.operands.empty()) return Usage("recognize --cloud FILE takes no IMAGE");
+  if (args.Last("pipeline").has_value()) return Usage("--pipeline is for images");
+  const std::string path = *args.Last("cloud");
+  const std::optional<std::string> annotate = args.Last("annotate");
+  if (annotate.has_value() && !absl::EndsWith(absl::AsciiStrToLower(*annotate), ".ply")) {
+    return Usage("--annotate with --cloud writes a .ply file");
+  }
+  FileRead read = Read3dFile(path, args);
+  if (!read.usage.empty()) return Usage(read.usage);
+  if (!read.status.ok()) return Failed(read.status);
+  request.set_include_model_points(annotate.has_value());
+  // The file goes into the request; a copy stays behind only to be annotated.
+  *request.mutable_cloud_file() = annotate.has_value() ? read.mesh : std::move(read.mesh);
+
+  Progress(absl::StrCat("recognizing in ", path, "..."));
+  absl::StatusOr<rv1::RecognizeResponse> response = session.client.Recognize(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+  } else {
+    PrintDetectionTable(response->detections());
+    PrintTimings(response->timings());
+  }
+  if (annotate.has_value()) {
+    const std::vector<rv1::Detection> found(response->detections().begin(),
+                                            response->detections().end());
+    if (absl::Status s = AnnotateCloud(read.mesh, found, *annotate); !s.ok()) return Failed(s);
+  }
+  return 0;
+}
+
 int Recognize(const Session& session, const std::vector<std::string>& argv) {
-  absl::StatusOr<cli::Args> args =
-      cli::ParseArgs(argv, {.with_value = {"annotate", "pipeline", "object-id"}});
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(
+      argv, {.with_value = {"annotate", "pipeline", "object-id", "cloud", "units"}});
   if (!args.ok()) return Usage(args.status().message());
-  if (args->operands.size() != 1) return Usage("recognize needs exactly one IMAGE");
   rv1::RecognizeRequest request;
+  if (auto ids = args->values.find("object-id"); ids != args->values.end()) {
+    for (const std::string& id : ids->second) request.add_object_ids(id);
+  }
+  if (args->Last("cloud").has_value()) return RecognizeCloud(session, *args, request);
+  if (args->Last("units").has_value()) return Usage("--units goes with --cloud");
+  if (args->operands.size() != 1) return Usage("recognize needs exactly one IMAGE (or --cloud)");
   const std::string pipeline = args->Last("pipeline").value_or("default");
   if (pipeline == "paper") {
     request.set_planar_pipeline(rv1::PLANAR_PIPELINE_PAPER);
   } else if (pipeline != "default") {
     return Usage(absl::StrCat("--pipeline: paper or default, not ", pipeline));
-  }
-  if (auto ids = args->values.find("object-id"); ids != args->values.end()) {
-    for (const std::string& id : ids->second) request.add_object_ids(id);
   }
   const std::string& path = args->operands[0];
   absl::StatusOr<std::string> image = ReadFile(path);
@@ -178,12 +311,68 @@ int Recognize(const Session& session, const std::vector<std::string>& argv) {
   if (session.json) {
     PrintJson(*response);
   } else {
-    PrintDetections(*response);
+    PrintDetectionTable(response->detections());
+    PrintTimings(response->timings());
   }
   if (annotate.has_value()) {
     if (absl::Status s = cli::WriteAnnotated(*image, *response, *annotate); !s.ok()) {
       return Failed(s);
     }
+  }
+  return 0;
+}
+
+int Pose(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(
+      argv,
+      {.with_value = {"object-id", "cloud", "units", "version", "max-instances", "annotate"}});
+  if (!args.ok()) return Usage(args.status().message());
+  const std::optional<std::string> id = args->Last("object-id");
+  const std::optional<std::string> path = args->Last("cloud");
+  if (!id.has_value() || !path.has_value() || !args->operands.empty()) {
+    return Usage("pose needs --object-id ID and --cloud FILE");
+  }
+  rv1::EstimatePoseRequest request;
+  request.set_object_id(*id);
+  if (std::optional<std::string> version = args->Last("version")) {
+    uint32_t n = 0;
+    if (!absl::SimpleAtoi(*version, &n) || n == 0) {
+      return Usage(absl::StrCat("--version: a version number >= 1, not ", *version));
+    }
+    request.set_version(n);
+  }
+  if (std::optional<std::string> most = args->Last("max-instances")) {
+    uint32_t n = 0;
+    if (!absl::SimpleAtoi(*most, &n) || n == 0) {
+      return Usage(absl::StrCat("--max-instances: a count >= 1, not ", *most));
+    }
+    request.set_max_instances(n);
+  }
+  const std::optional<std::string> annotate = args->Last("annotate");
+  if (annotate.has_value() && !absl::EndsWith(absl::AsciiStrToLower(*annotate), ".ply")) {
+    return Usage("--annotate writes a .ply file");
+  }
+  FileRead read = Read3dFile(*path, *args);
+  if (!read.usage.empty()) return Usage(read.usage);
+  if (!read.status.ok()) return Failed(read.status);
+  request.set_include_model_points(annotate.has_value());
+  *request.mutable_cloud_file() = annotate.has_value() ? read.mesh : std::move(read.mesh);
+
+  Progress(absl::StrCat("estimating the pose of object ", *id, " in ", *path, "..."));
+  absl::StatusOr<rv1::EstimatePoseResponse> response = session.client.EstimatePose(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+  } else {
+    google::protobuf::RepeatedPtrField<rv1::Detection> rows = response->instances();
+    if (rows.empty()) *rows.Add() = response->detection();
+    PrintDetectionTable(rows);
+    PrintTimings(response->timings());
+  }
+  if (annotate.has_value()) {
+    const std::vector<rv1::Detection> found(response->instances().begin(),
+                                            response->instances().end());
+    if (absl::Status s = AnnotateCloud(read.mesh, found, *annotate); !s.ok()) return Failed(s);
   }
   return 0;
 }
@@ -316,6 +505,7 @@ int main(int argc, char** argv) {
 
   if (command == "learn") return Learn(session, rest);
   if (command == "recognize") return Recognize(session, rest);
+  if (command == "pose") return Pose(session, rest);
   if (command == "list") return List(session, rest);
   if (command == "get") return Get(session, rest);
   if (command == "delete") return Delete(session, rest);

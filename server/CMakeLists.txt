@@ -6,12 +6,13 @@ add_library(recognition_service STATIC
   model_cache.cc
   model_family.cc
   planar_family.cc
+  shape_family.cc
   recognition_service.cc
   server.cc)
 target_include_directories(recognition_service PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(recognition_service
   PUBLIC recognition_proto recognition_store gRPC::grpc++ absl::status absl::statusor
-  PRIVATE recognition_vision gRPC::grpc++_reflection absl::strings absl::str_format)
+  PRIVATE recognition_vision recognition_vision_shape gRPC::grpc++_reflection absl::strings absl::str_format)
 
 add_executable(recognition-server main.cc)
 target_link_libraries(recognition-server PRIVATE recognition_service absl::flags absl::flags_parse

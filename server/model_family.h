@@ -66,9 +66,11 @@ class ModelFamily {
                                  recognition::v1::RecognizeResponse& response) const = 0;
 
   // The 6D pose of `entry`'s object in `request`'s input: the best instance in `detection`, every
-  // present one in `instances`; sets the timings except total_ms.
+  // present one (at most `max_instances`, resolved) in `instances`; sets the timings except
+  // total_ms.
   virtual absl::Status EstimatePose(const FamilyCall& call, const store::CatalogueEntry& entry,
                                     const recognition::v1::EstimatePoseRequest& request,
+                                    uint32_t max_instances,
                                     recognition::v1::EstimatePoseResponse& response) const = 0;
 };
 

@@ -210,7 +210,7 @@ class PlanarFamily final : public ModelFamily {
   }
 
   absl::Status EstimatePose(const FamilyCall& call, const store::CatalogueEntry& entry,
-                            const rv1::EstimatePoseRequest& request,
+                            const rv1::EstimatePoseRequest& request, uint32_t max_instances,
                             rv1::EstimatePoseResponse& response) const override {
     return absl::UnimplementedError(
         "EstimatePose for planar objects is not built yet: the pose from the homography and the "

@@ -19,6 +19,7 @@
 #include "server/grpc_status.h"
 #include "server/model_cache.h"
 #include "server/planar_family.h"
+#include "server/shape_family.h"
 
 namespace server {
 
@@ -164,6 +165,7 @@ bool IsPageToken(absl::string_view token) {
 std::vector<std::unique_ptr<ModelFamily>> MakeFamilies() {
   std::vector<std::unique_ptr<ModelFamily>> families;
   families.push_back(MakePlanarFamily());
+  families.push_back(MakeShapeFamily());
   return families;
 }
 
@@ -331,10 +333,6 @@ absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
   for (const std::unique_ptr<ModelFamily>& f : families_) {
     if (f->Accepts(request.input_case())) family = f.get();
   }
-  if (family == nullptr) {
-    return absl::UnimplementedError(
-        "recognition in point clouds and depth images: point-pair-feature models are not built yet");
-  }
   if (absl::Status s = family->CheckRecognize(request); !s.ok()) return s;
   if (request.max_instances() > kMaxMaxInstances) {
     return absl::InvalidArgumentError(absl::StrCat("max_instances: at most ", kMaxMaxInstances,
@@ -415,7 +413,9 @@ absl::Status RecognitionService::Pose(grpc::ServerContext* context,
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
   const FamilyCall call{**store, *cache_, options_.limits, stop};
-  const absl::Status status = family->EstimatePose(call, entry, request, response);
+  const uint32_t max_instances =
+      request.max_instances() == 0 ? kDefaultMaxInstances : request.max_instances();
+  const absl::Status status = family->EstimatePose(call, entry, request, max_instances, response);
   if (absl::IsCancelled(status)) return stop.Status();
   if (!status.ok()) return NamedNotFound(status, absl::StrCat(what, " version ", version));
   response.mutable_timings()->set_total_ms(MsSince(start));

@@ -13,3 +13,15 @@ target_include_directories(recognition_vision PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(recognition_vision
   PUBLIC opencv_core absl::status absl::statusor
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d Eigen3::Eigen)
+
+# Shape (3D) models: PCL stays private so its headers and VTK never reach the library's users.
+add_library(recognition_vision_shape STATIC
+  shape/cloud_ops.cc
+  shape/ppf_model.cc
+  shape/ppf_matcher.cc
+  shape/shape_input.cc)
+target_include_directories(recognition_vision_shape PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_include_directories(recognition_vision_shape PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(recognition_vision_shape
+  PUBLIC Eigen3::Eigen absl::status absl::statusor
+  PRIVATE ${PCL_LIBRARIES})

@@ -10,3 +10,5 @@ recog_add_test(server_service_test service_test.cc
   LIBS recognition_test_server recognition_health_proto)
 recog_add_test(server_end_to_end_test end_to_end_test.cc
   LIBS recognition_test_server opencv_imgproc opencv_imgcodecs)
+recog_add_test(server_shape_family_test shape_family_test.cc
+  LIBS recognition_test_server Eigen3::Eigen)

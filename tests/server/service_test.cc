@@ -250,19 +250,14 @@ TEST_F(ServiceTest, InvalidArgumentNamesTheField) {
   EXPECT_NE(Learn(request, &response).error_message().find("planar.width_m"), std::string::npos);
 }
 
-TEST_F(ServiceTest, LearnShapeAndViewsAreUnimplemented) {
-  rv1::LearnObjectRequest shape;
-  shape.set_name("bracket");
-  shape.mutable_shape()->mutable_mesh()->set_format(rv1::MESH_FORMAT_PLY);
-  rv1::LearnObjectResponse response;
-  grpc::Status status = Learn(shape, &response);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_NE(status.error_message().find("shape"), std::string::npos);
-
+TEST_F(ServiceTest, LearnViewsIsUnimplemented) {
   rv1::LearnObjectRequest views;
   views.set_name("bracket");
   views.mutable_views()->add_views();
-  EXPECT_EQ(LearnCode(views), grpc::StatusCode::UNIMPLEMENTED);
+  rv1::LearnObjectResponse response;
+  grpc::Status status = Learn(views, &response);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_NE(status.error_message().find("views"), std::string::npos);
 }
 
 // --- Recognize
@@ -317,12 +312,14 @@ TEST_F(ServiceTest, RecognizeBadInput) {
   pipeline.set_planar_pipeline(static_cast<rv1::PlanarPipeline>(7));
   EXPECT_EQ(Recognize(pipeline, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 
+  // 3D inputs are checked even when no shape object is learned (tests/server/shape_family_test.cc
+  // has the rest): one point at (0, 0, 0) is "no measurement", an empty depth image is no picture.
   rv1::RecognizeRequest cloud;
   cloud.mutable_cloud()->set_xyz(std::string(12, '\0'));
-  EXPECT_EQ(Recognize(cloud, &response).error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_EQ(Recognize(cloud, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   rv1::RecognizeRequest depth;
   depth.mutable_depth()->set_encoding(rv1::DEPTH_ENCODING_UINT16_MM);
-  EXPECT_EQ(Recognize(depth, &response).error_code(), grpc::StatusCode::UNIMPLEMENTED);
+  EXPECT_EQ(Recognize(depth, &response).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
 // A picture's size is judged from its header: a PNG that declares 16000x16000 is refused for its

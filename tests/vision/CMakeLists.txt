@@ -8,3 +8,9 @@ recog_add_test(planar_recognizer_test planar/planar_recognizer_test.cc
   LIBS recognition_vision opencv_imgproc opencv_imgcodecs opencv_calib3d)
 recog_add_test(view_simulation_test planar/view_simulation_test.cc
   LIBS recognition_vision opencv_imgproc)
+recog_add_test(shape_input_test shape/shape_input_test.cc LIBS recognition_vision_shape)
+recog_add_test(cloud_ops_test shape/cloud_ops_test.cc LIBS recognition_vision_shape)
+recog_add_test(ppf_model_test shape/ppf_model_test.cc LIBS recognition_vision_shape)
+recog_add_test(ppf_matcher_test shape/ppf_matcher_test.cc
+  LIBS recognition_vision_shape ${PCL_LIBRARIES})
+target_include_directories(ppf_matcher_test PRIVATE ${PCL_INCLUDE_DIRS})

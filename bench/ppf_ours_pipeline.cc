@@ -1,0 +1,67 @@
+#include "bench/ppf_ours_pipeline.h"
+
+#include <optional>
+
+#include "vision/shape/ppf_matcher.h"
+#include "vision/shape/ppf_model.h"
+
+namespace bench {
+namespace {
+
+// "ours" means the library's defaults: the sweep's knobs start from them.
+static_assert(OursPpfOptions{}.sampling_distance == vision::PpfOptions{}.sampling_distance);
+static_assert(OursPpfOptions{}.scene_sampling_distance ==
+              vision::PpfMatchOptions{}.scene_sampling_distance);
+static_assert(OursPpfOptions{}.reference_stride == vision::PpfMatchOptions{}.reference_stride);
+
+class OursPpfPipeline : public PpfPipeline {
+ public:
+  OursPpfPipeline(std::string name, const OursPpfOptions& o) : name_(std::move(name)) {
+    learn_.sampling_distance = o.sampling_distance;
+    match_.scene_sampling_distance = o.scene_sampling_distance;
+    match_.reference_stride = o.reference_stride;
+    match_.threads = 1;
+  }
+
+  std::string_view name() const override { return name_; }
+  bool decisive() const override { return true; }
+
+  absl::Status Learn(const vision::OrientedCloud& model) override {
+    model_.reset();
+    absl::StatusOr<vision::PpfModel> m = vision::LearnPpfModel(model, learn_);
+    if (!m.ok()) return m.status();
+    bytes_ = static_cast<int64_t>(vision::EncodePpfModel(*m).size());
+    model_ = *std::move(m);
+    return absl::OkStatus();
+  }
+
+  absl::StatusOr<std::vector<Hypothesis>> Recognize(const vision::OrientedCloud& scene) override {
+    if (!model_) return absl::FailedPreconditionError("no model learned");
+    absl::StatusOr<vision::ShapeRecognition> r = vision::RecognizeShape(*model_, scene, match_);
+    if (!r.ok()) return r.status();
+    std::vector<Hypothesis> out;
+    for (const vision::ShapeDetection& d : r->detections) {
+      out.push_back({.pose = d.pose, .present = d.present, .score = d.score});
+    }
+    return out;
+  }
+
+  std::optional<int64_t> model_bytes() const override {
+    return model_ ? std::optional<int64_t>(bytes_) : std::nullopt;
+  }
+
+ private:
+  std::string name_;
+  vision::PpfOptions learn_;
+  vision::PpfMatchOptions match_;
+  std::optional<vision::PpfModel> model_;
+  int64_t bytes_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<PpfPipeline> MakeOursPpfPipeline(std::string name, const OursPpfOptions& options) {
+  return std::make_unique<OursPpfPipeline>(std::move(name), options);
+}
+
+}  // namespace bench

@@ -1,0 +1,1 @@
+recog_add_test(ppf_scenes_test ppf_scenes_test.cc LIBS recog_bench_ppf)

@@ -1,0 +1,669 @@
+#include "vision/shape/ppf_matcher.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <thread>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+
+#include "absl/status/status.h"
+#include "vision/shape/cloud_ops.h"
+#include "vision/shape/ppf_features.h"
+
+namespace vision {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+absl::Status Cancelled() { return absl::CancelledError("shape recognition cancelled"); }
+
+bool Stopped(const StopRequested& stop) { return stop && stop(); }
+
+// A pose candidate from one accumulator peak, or a cluster of them.
+struct Candidate {
+  Eigen::Matrix3f rotation;
+  Eigen::Vector3f translation;
+  float votes = 0;
+  int order = 0;  // reference point * peaks + rank: a thread-independent tie break
+};
+
+struct Hypothesis {
+  RigidPose pose;
+  double votes = 0;
+  double score = 0, free_space_violation = 0;
+  int visible = 0, supported = 0;
+  std::vector<int> support;  // fine-scene indices that support it, sorted
+};
+
+// Runs fn(worker, item) for items [0, n) over `threads` workers. Only the calling thread (worker 0)
+// polls `stop`, before each of its items, because a caller's callable need not be thread-safe; the
+// others see the shared flag.
+template <typename Fn>
+absl::Status ParallelFor(int n, int threads, const StopRequested& stop, Fn&& fn) {
+  if (threads <= 1) {
+    for (int i = 0; i < n; ++i) {
+      if (Stopped(stop)) return Cancelled();
+      fn(0, i);
+    }
+    return absl::OkStatus();
+  }
+  std::atomic<int> next{0};
+  std::atomic<bool> cancelled{false};
+  auto work = [&](int worker) {
+    while (!cancelled.load(std::memory_order_relaxed)) {
+      if (worker == 0 && Stopped(stop)) {
+        cancelled = true;
+        break;
+      }
+      const int i = next.fetch_add(1);
+      if (i >= n) break;
+      fn(worker, i);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 1; w < threads; ++w) pool.emplace_back(work, w);
+  work(0);
+  for (std::thread& t : pool) t.join();
+  return cancelled ? Cancelled() : absl::OkStatus();
+}
+
+// Rotation distance (radians) between two poses of `model`, minimised over its symmetries: for a
+// continuous symmetry only the axis directions are compared.
+double SymmetricAngle(const PpfModel& model, const Eigen::Matrix3d& a, const Eigen::Matrix3d& b,
+                      int* best_symmetry = nullptr) {
+  double best = std::numeric_limits<double>::max();
+  for (size_t k = 0; k < model.symmetries.size(); ++k) {
+    const Eigen::Matrix3d as = a * model.symmetries[k];
+    double angle;
+    if (model.continuous_symmetry) {
+      const double c = (as * model.symmetry_axis).dot(b * model.symmetry_axis);
+      angle = std::acos(std::clamp(c, -1.0, 1.0));
+    } else {
+      angle = std::acos(std::clamp(((as.transpose() * b).trace() - 1) / 2, -1.0, 1.0));
+    }
+    if (angle < best) {
+      best = angle;
+      if (best_symmetry != nullptr) *best_symmetry = static_cast<int>(k);
+    }
+  }
+  return best;
+}
+
+Eigen::Vector3d PosedCentre(const PpfModel& model, const RigidPose& pose) {
+  return pose.rotation * model.centre + pose.translation;
+}
+
+// --- voting ------------------------------------------------------------------------------------
+
+struct VoteContext {
+  const PpfModel* model;
+  const OrientedCloud* scene;  // the coarse scene
+  const CloudGrid* grid;       // over scene->points, cell = diameter
+  PpfQuantizer quant;
+  std::vector<Eigen::Matrix3f> model_align;  // AlignToX of every model normal
+  int angle_steps;
+  bool spread;
+  bool vote_once;
+  int peaks;
+};
+
+struct VoteScratch {
+  std::vector<uint32_t> accumulator;  // model point * angle_steps + alpha bin
+  std::vector<uint64_t> voted;        // per key: bit b = alpha_scene bin b already voted
+  std::vector<int> touched;           // keys whose `voted` word is non-zero
+  std::vector<Candidate> out;
+};
+
+void VoteReference(const VoteContext& ctx, int ref_index, int ref, VoteScratch& s) {
+  const PpfModel& model = *ctx.model;
+  const auto& pts = ctx.scene->points;
+  const auto& nrm = ctx.scene->normals;
+  const int na = ctx.angle_steps;
+  const PpfQuantizer& q = ctx.quant;
+  const Eigen::Vector3f pr = pts[ref], nr = nrm[ref];
+  const Eigen::Matrix3f align = AlignToX(nr);
+  const float radius = static_cast<float>(model.diameter);
+  ctx.grid->ForEachWithin(pr, radius, [&](int t, const Eigen::Vector3f& pt, float) {
+    if (t == ref) return;
+    float f[4];
+    if (!q.Features(pr, nr, pt, nrm[t], f)) return;
+    const uint16_t alpha_code = EncodeAlpha(PairAlpha(align, pr, pt));
+    const uint64_t alpha_bit = uint64_t{1} << ((static_cast<uint32_t>(alpha_code) * na) >> 16);
+    int lo[4], hi[4];
+    const int bins[4] = {q.dist_bins, q.angle_bins, q.angle_bins, q.angle_bins};
+    for (int k = 0; k < 4; ++k) {
+      const int b = q.Bin(f[k], bins[k]);
+      lo[k] = hi[k] = b;
+      if (ctx.spread) {
+        // The neighbour on the side the value is nearest to: noise moves it there first.
+        const int nb = (f[k] - b < 0.5f) ? b - 1 : b + 1;
+        if (nb >= 0 && nb < bins[k]) (nb < b ? lo[k] : hi[k]) = nb;
+      }
+    }
+    for (int d = lo[0]; d <= hi[0]; ++d) {
+      for (int a1 = lo[1]; a1 <= hi[1]; ++a1) {
+        for (int a2 = lo[2]; a2 <= hi[2]; ++a2) {
+          for (int a3 = lo[3]; a3 <= hi[3]; ++a3) {
+            const int key = q.Key(d, a1, a2, a3);
+            if (ctx.vote_once) {
+              uint64_t& word = s.voted[key];
+              if (word & alpha_bit) continue;
+              if (word == 0) s.touched.push_back(key);
+              word |= alpha_bit;
+            }
+            const uint32_t begin = model.offsets[key], end = model.offsets[key + 1];
+            for (uint32_t e = begin; e < end; ++e) {
+              const PpfEntry entry = model.entries[e];
+              // alpha = alpha_scene - alpha_model, wrapped to [0, 2pi) by 16-bit arithmetic.
+              const uint32_t diff = static_cast<uint16_t>(alpha_code - entry.alpha);
+              ++s.accumulator[entry.point * na + ((diff * na) >> 16)];
+            }
+          }
+        }
+      }
+    }
+  });
+  for (int key : s.touched) s.voted[key] = 0;
+  s.touched.clear();
+
+  // The best `peaks` cells (Drost takes one; more keep a second pose of a symmetric or
+  // ambiguous reference point alive until verification).
+  constexpr int kMaxPeaks = 8;
+  uint32_t best_votes[kMaxPeaks] = {};
+  int best_cell[kMaxPeaks];
+  const int peaks = std::min(ctx.peaks, kMaxPeaks);
+  for (size_t c = 0; c < s.accumulator.size(); ++c) {
+    const uint32_t v = s.accumulator[c];
+    if (v <= best_votes[peaks - 1]) continue;
+    int k = peaks - 1;
+    while (k > 0 && best_votes[k - 1] < v) {
+      best_votes[k] = best_votes[k - 1];
+      best_cell[k] = best_cell[k - 1];
+      --k;
+    }
+    best_votes[k] = v;
+    best_cell[k] = static_cast<int>(c);
+  }
+  std::fill(s.accumulator.begin(), s.accumulator.end(), 0);
+  const Eigen::Matrix3f align_t = align.transpose();
+  for (int k = 0; k < peaks; ++k) {
+    // Too few votes to be more than coincidence, and far below this point's best.
+    if (best_votes[k] < 3 || best_votes[k] * 2 < best_votes[0]) break;
+    const int point = best_cell[k] / na, bin = best_cell[k] % na;
+    const float theta = (bin + 0.5f) * static_cast<float>(2 * M_PI) / na;
+    const Eigen::Matrix3f rotation =
+        align_t * Eigen::AngleAxisf(theta, Eigen::Vector3f::UnitX()).toRotationMatrix() *
+        ctx.model_align[point];
+    const Eigen::Vector3f translation = pr - rotation * model.points.points[point];
+    s.out.push_back({rotation, translation, static_cast<float>(best_votes[k]),
+                     ref_index * kMaxPeaks + k});
+  }
+}
+
+// Greedy clustering in descending votes (Drost): a candidate joins the first cluster whose
+// representative is within the centre distance and the symmetry-aware rotation angle. A cluster's
+// pose averages its members, each first mapped by its best symmetry onto the representative.
+std::vector<Hypothesis> ClusterPoses(const PpfModel& model, std::vector<Candidate>& cands,
+                                     const PpfMatchOptions& o, const StopRequested& stop,
+                                     absl::Status* status) {
+  std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) {
+    return a.votes != b.votes ? a.votes > b.votes : a.order < b.order;
+  });
+  struct Cluster {
+    RigidPose rep;
+    Eigen::Vector3d rep_centre;
+    Eigen::Vector4d quat_sum = Eigen::Vector4d::Zero();
+    Eigen::Vector3d centre_sum = Eigen::Vector3d::Zero();
+    double votes = 0;
+  };
+  std::vector<Cluster> clusters;
+  const double max_dist = o.cluster_distance * model.diameter;
+  const double max_angle = o.cluster_angle_deg * M_PI / 180;
+  for (size_t i = 0; i < cands.size(); ++i) {
+    if ((i & 63) == 0 && Stopped(stop)) {
+      *status = Cancelled();
+      return {};
+    }
+    RigidPose pose;
+    pose.rotation = cands[i].rotation.cast<double>();
+    pose.translation = cands[i].translation.cast<double>();
+    const Eigen::Vector3d centre = PosedCentre(model, pose);
+    Cluster* target = nullptr;
+    int symmetry = 0;
+    for (Cluster& c : clusters) {
+      if ((c.rep_centre - centre).norm() > max_dist) continue;
+      if (SymmetricAngle(model, pose.rotation, c.rep.rotation, &symmetry) > max_angle) continue;
+      target = &c;
+      break;
+    }
+    if (target == nullptr) {
+      clusters.push_back({pose, centre});
+      target = &clusters.back();
+      symmetry = 0;
+    }
+    const Eigen::Matrix3d aligned = pose.rotation * model.symmetries[symmetry];
+    Eigen::Vector4d q = Eigen::Quaterniond(aligned).coeffs();
+    if (q.dot(Eigen::Quaterniond(target->rep.rotation).coeffs()) < 0) q = -q;
+    target->quat_sum += cands[i].votes * q;
+    target->centre_sum += cands[i].votes * centre;
+    target->votes += cands[i].votes;
+  }
+  std::vector<Hypothesis> out;
+  out.reserve(clusters.size());
+  for (const Cluster& c : clusters) {
+    Hypothesis h;
+    h.votes = c.votes;
+    // A continuous symmetry leaves the spin about the axis undetermined: averaging it is noise.
+    h.pose.rotation = model.continuous_symmetry
+                          ? c.rep.rotation
+                          : Eigen::Quaterniond(Eigen::Vector4d(c.quat_sum.normalized()))
+                                .toRotationMatrix();
+    h.pose.translation = c.centre_sum / c.votes - h.pose.rotation * model.centre;
+    out.push_back(std::move(h));
+  }
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Hypothesis& a, const Hypothesis& b) { return a.votes > b.votes; });
+  return out;
+}
+
+// --- refinement --------------------------------------------------------------------------------
+
+// Point-to-plane ICP (linearised, Gauss-Newton) of the model points that face the sensor onto the
+// scene, with a fixed correspondence radius and normal agreement of 60 degrees.
+void Icp(const OrientedCloud& model_pts, const OrientedCloud& scene, const CloudGrid& grid,
+         float radius, int iterations, RigidPose& pose) {
+  const float min_cos = 0.5f;
+  for (int it = 0; it < iterations; ++it) {
+    const Eigen::Matrix3f r = pose.rotation.cast<float>();
+    const Eigen::Vector3f t = pose.translation.cast<float>();
+    Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> atb = Eigen::Matrix<double, 6, 1>::Zero();
+    int count = 0;
+    for (size_t i = 0; i < model_pts.points.size(); ++i) {
+      const Eigen::Vector3f p = r * model_pts.points[i] + t;
+      const Eigen::Vector3f n = r * model_pts.normals[i];
+      if (n.dot(p) >= 0) continue;  // faces away from the sensor: the scene cannot hold it
+      int best = -1;
+      float best_d2 = radius * radius;
+      grid.ForEachWithin(p, radius, [&](int j, const Eigen::Vector3f&, float d2) {
+        if (d2 < best_d2 && scene.normals[j].dot(n) >= min_cos) {
+          best_d2 = d2;
+          best = j;
+        }
+      });
+      if (best < 0) continue;
+      const Eigen::Vector3d ns = scene.normals[best].cast<double>();
+      const Eigen::Vector3d pd = p.cast<double>();
+      const double residual = (pd - scene.points[best].cast<double>()).dot(ns);
+      Eigen::Matrix<double, 6, 1> j;
+      j << pd.cross(ns), ns;
+      ata += j * j.transpose();
+      atb -= j * residual;
+      ++count;
+    }
+    if (count < 6) return;
+    const Eigen::Matrix<double, 6, 1> x = ata.ldlt().solve(atb);
+    if (!x.allFinite()) return;
+    const Eigen::Vector3d w = x.head<3>();
+    const double angle = w.norm();
+    const Eigen::Matrix3d dr =
+        angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                  : Eigen::Matrix3d::Identity();
+    pose.rotation = dr * pose.rotation;
+    pose.translation = dr * pose.translation + x.tail<3>();
+    // Re-orthonormalise: many small updates drift.
+    pose.rotation = Eigen::Quaterniond(pose.rotation).normalized().toRotationMatrix();
+    if (angle < 1e-5 && x.tail<3>().norm() < 1e-6) return;
+  }
+}
+
+// --- verification ------------------------------------------------------------------------------
+
+// Minimum range per angular cell (u = x/z, v = y/z) over a bounded window; empty cells are +inf.
+class RangeImage {
+ public:
+  RangeImage(const std::vector<Eigen::Vector3f>& points, float cell) : cell_(cell) {
+    float u0 = std::numeric_limits<float>::max(), v0 = u0, u1 = -u0, v1 = -u0;
+    for (const Eigen::Vector3f& p : points) {
+      if (p.z() <= 0) continue;
+      u0 = std::min(u0, p.x() / p.z()), u1 = std::max(u1, p.x() / p.z());
+      v0 = std::min(v0, p.y() / p.z()), v1 = std::max(v1, p.y() / p.z());
+    }
+    if (u0 > u1) return;
+    // Bounded memory whatever the field of view: coarser cells beyond 2048 a side.
+    cell_ = std::max({cell_, (u1 - u0) / 2048, (v1 - v0) / 2048});
+    u0_ = u0, v0_ = v0;
+    width_ = static_cast<int>((u1 - u0) / cell_) + 1;
+    height_ = static_cast<int>((v1 - v0) / cell_) + 1;
+    range_.assign(static_cast<size_t>(width_) * height_, std::numeric_limits<float>::infinity());
+    for (const Eigen::Vector3f& p : points) {
+      const int c = Cell(p);
+      if (c >= 0) range_[c] = std::min(range_[c], p.norm());
+    }
+  }
+  // The cell of p, or -1 outside the window or behind the sensor.
+  int Cell(const Eigen::Vector3f& p) const {
+    if (p.z() <= 0 || width_ == 0) return -1;
+    const float u = (p.x() / p.z() - u0_) / cell_, v = (p.y() / p.z() - v0_) / cell_;
+    if (!(u >= 0 && v >= 0 && u < width_ && v < height_)) return -1;
+    return static_cast<int>(v) * width_ + static_cast<int>(u);
+  }
+  float Range(int c) const { return c < 0 ? std::numeric_limits<float>::infinity() : range_[c]; }
+
+ private:
+  float cell_;
+  float u0_ = 0, v0_ = 0;
+  int width_ = 0, height_ = 0;
+  std::vector<float> range_;
+};
+
+struct VerifyContext {
+  const PpfModel* model;
+  const OrientedCloud* scene;  // fine scene
+  const CloudGrid* grid;       // over it, cell = inlier distance
+  const RangeImage* scene_range;
+  float angular_cell;
+  float inlier, min_cos, free_space, self_tolerance;
+};
+
+void Verify(const VerifyContext& ctx, Hypothesis& h) {
+  const PpfModel& model = *ctx.model;
+  const Eigen::Matrix3f r = h.pose.rotation.cast<float>();
+  const Eigen::Vector3f t = h.pose.translation.cast<float>();
+  const size_t n = model.dense.points.size();
+  std::vector<Eigen::Vector3f> posed(n);
+  std::vector<char> facing(n);
+  // Grazing points are unreliable in both the model and the scan (cos 80 degrees).
+  constexpr float kMinFacing = 0.17f;
+  for (size_t i = 0; i < n; ++i) {
+    posed[i] = r * model.dense.points[i] + t;
+    const Eigen::Vector3f nn = r * model.dense.normals[i];
+    facing[i] = posed[i].z() > 0 && -nn.dot(posed[i]) > kMinFacing * posed[i].norm();
+  }
+  // Self-occlusion: z-buffer the facing posed points in the same angular cells.
+  std::vector<Eigen::Vector3f> front;
+  for (size_t i = 0; i < n; ++i) {
+    if (facing[i]) front.push_back(posed[i]);
+  }
+  const RangeImage self(front, ctx.angular_cell);
+  h.visible = h.supported = 0;
+  h.support.clear();
+  int violations = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!facing[i]) continue;
+    const Eigen::Vector3f& p = posed[i];
+    const float range = p.norm();
+    if (range > self.Range(self.Cell(p)) + ctx.self_tolerance) continue;  // hidden by itself
+    ++h.visible;
+    const Eigen::Vector3f nn = r * model.dense.normals[i];
+    int hit = -1;
+    float best = ctx.inlier * ctx.inlier;
+    ctx.grid->ForEachWithin(p, ctx.inlier, [&](int j, const Eigen::Vector3f&, float d2) {
+      if (d2 <= best && ctx.scene->normals[j].dot(nn) >= ctx.min_cos) best = d2, hit = j;
+    });
+    if (hit >= 0) {
+      ++h.supported;
+      h.support.push_back(hit);
+      continue;
+    }
+    // The sensor saw a surface behind where this point should be: free space it would occupy.
+    if (ctx.scene_range->Range(ctx.scene_range->Cell(p)) > range + ctx.free_space &&
+        std::isfinite(ctx.scene_range->Range(ctx.scene_range->Cell(p)))) {
+      ++violations;
+    }
+  }
+  std::sort(h.support.begin(), h.support.end());
+  h.support.erase(std::unique(h.support.begin(), h.support.end()), h.support.end());
+  h.score = h.visible > 0 ? static_cast<double>(h.supported) / h.visible : 0;
+  h.free_space_violation = h.visible > 0 ? static_cast<double>(violations) / h.visible : 0;
+}
+
+size_t Overlap(const std::vector<int>& a, const std::vector<int>& b) {
+  size_t i = 0, j = 0, common = 0;
+  while (i < a.size() && j < b.size()) {
+    if (a[i] < b[j]) {
+      ++i;
+    } else if (b[j] < a[i]) {
+      ++j;
+    } else {
+      ++common, ++i, ++j;
+    }
+  }
+  return common;
+}
+
+absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
+  const bool ok = o.scene_sampling_distance >= 0.01 && o.scene_sampling_distance <= 0.5 &&
+                  o.reference_stride >= 1 && o.peaks_per_reference >= 1 &&
+                  o.peaks_per_reference <= 8 && o.cluster_distance > 0 &&
+                  o.cluster_angle_deg > 0 && o.hypotheses >= 1 &&
+                  o.refine_sampling_distance >= 0.005 && o.refine_sampling_distance <= 0.5 &&
+                  o.icp_iterations >= 0 && o.inlier_distance > 0 && o.inlier_distance <= 0.5 &&
+                  o.inlier_angle_deg > 0 && o.inlier_angle_deg <= 180 &&
+                  o.free_space_distance > 0 && o.max_instances >= 1 && o.threads >= 0 &&
+                  std::isfinite(o.decision_threshold) && std::isfinite(o.max_free_space_violation);
+  return ok ? absl::OkStatus() : absl::InvalidArgumentError("match options out of range");
+}
+
+}  // namespace
+
+absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const OrientedCloud& scene,
+                                                const PpfMatchOptions& options,
+                                                const StopRequested& stop) {
+  if (absl::Status s = ValidateMatchOptions(options); !s.ok()) return s;
+  if (scene.points.empty()) return absl::InvalidArgumentError("empty scene");
+  if (!scene.normals.empty() && scene.normals.size() != scene.points.size()) {
+    return absl::InvalidArgumentError("scene normals count differs from points count");
+  }
+  const PpfQuantizer quant(model.options.sampling_distance, model.options.angle_steps,
+                           model.diameter);
+  if (model.points.points.empty() || model.dense.points.empty() || !(model.diameter > 0) ||
+      model.offsets.size() != static_cast<size_t>(quant.KeyCount()) + 1 ||
+      model.symmetries.empty()) {
+    return absl::InvalidArgumentError("empty or inconsistent shape model");
+  }
+  const Clock::time_point start = Clock::now();
+  ShapeRecognition result;
+  const double diameter = model.diameter;
+
+  // --- prepare: oriented scene, fine (ICP, verification) and coarse (voting) samples.
+  OrientedCloud oriented;
+  for (const Eigen::Vector3f& p : scene.points) {
+    if (!p.allFinite()) return absl::InvalidArgumentError("non-finite scene point");
+  }
+  const float fine_voxel = static_cast<float>(options.refine_sampling_distance * diameter);
+  const float group_angle = static_cast<float>(30 * M_PI / 180);
+  if (scene.normals.empty()) {
+    // Normals from a half-voxel plain sample: estimating on every raw point costs more than
+    // matching and the fine sample averages them anyway.
+    const OrientedCloud plain = SubsampleCloud({scene.points, {}}, fine_voxel / 2, M_PI);
+    std::vector<bool> valid;
+    const auto normals = EstimateNormals(plain.points, 1.5f * fine_voxel,
+                                         NormalOrientation::kTowardOrigin, &valid);
+    for (size_t i = 0; i < plain.points.size(); ++i) {
+      if (!valid[i]) continue;
+      oriented.points.push_back(plain.points[i]);
+      oriented.normals.push_back(normals[i]);
+    }
+  } else {
+    oriented.points.reserve(scene.points.size());
+    oriented.normals.reserve(scene.points.size());
+    for (size_t i = 0; i < scene.points.size(); ++i) {
+      const Eigen::Vector3f& n = scene.normals[i];
+      if (!n.allFinite()) return absl::InvalidArgumentError("non-finite scene normal");
+      const float len = n.norm();
+      if (len < 1e-6f) continue;
+      oriented.points.push_back(scene.points[i]);
+      oriented.normals.push_back(n / len);
+    }
+  }
+  if (Stopped(stop)) return Cancelled();
+  const OrientedCloud fine = SubsampleCloud(oriented, fine_voxel, group_angle);
+  // The voting sample is plain voxel averaging: normal-aware grouping (kept for the model and the
+  // fine sample) gave 2.5x the points on Mian rs1 (1401 vs 554; the scan's normals are noisy) and
+  // 5-7x the voting time, with the same poses.
+  const OrientedCloud coarse = SubsampleCloud(
+      fine, static_cast<float>(options.scene_sampling_distance * diameter),
+      static_cast<float>(M_PI));
+  result.scene_points = static_cast<int>(coarse.points.size());
+  if (coarse.points.size() < 2) {
+    result.timings.prepare_ms = MsSince(start);
+    return result;  // nothing to pair: no hypothesis
+  }
+  const CloudGrid pair_grid(coarse.points, static_cast<float>(diameter));
+  if (Stopped(stop)) return Cancelled();
+  result.timings.prepare_ms = MsSince(start);
+
+  // --- vote
+  Clock::time_point phase = Clock::now();
+  VoteContext ctx{&model, &coarse, &pair_grid, quant, {}, model.options.angle_steps,
+                  options.spread_votes, options.vote_once, options.peaks_per_reference};
+  ctx.model_align.reserve(model.points.points.size());
+  for (const Eigen::Vector3f& n : model.points.normals) ctx.model_align.push_back(AlignToX(n));
+  std::vector<int> refs;
+  for (size_t i = 0; i < coarse.points.size(); i += options.reference_stride) {
+    refs.push_back(static_cast<int>(i));
+  }
+  result.reference_points = static_cast<int>(refs.size());
+  int threads = options.threads == 0 ? static_cast<int>(std::thread::hardware_concurrency())
+                                     : options.threads;
+  threads = std::clamp(threads, 1, std::max(1, static_cast<int>(refs.size())));
+  std::vector<VoteScratch> scratch(threads);
+  for (VoteScratch& s : scratch) {
+    s.accumulator.assign(model.points.points.size() * ctx.angle_steps, 0);
+    if (ctx.vote_once) s.voted.assign(quant.KeyCount(), 0);
+  }
+  if (absl::Status s = ParallelFor(static_cast<int>(refs.size()), threads, stop,
+                                   [&](int worker, int i) {
+                                     VoteReference(ctx, i, refs[i], scratch[worker]);
+                                   });
+      !s.ok()) {
+    return s;
+  }
+  std::vector<Candidate> candidates;
+  for (VoteScratch& s : scratch) {
+    candidates.insert(candidates.end(), s.out.begin(), s.out.end());
+  }
+  scratch.clear();
+  result.timings.vote_ms = MsSince(phase);
+
+  // --- cluster and refine
+  phase = Clock::now();
+  absl::Status status;
+  std::vector<Hypothesis> hyps = ClusterPoses(model, candidates, options, stop, &status);
+  if (!status.ok()) return status;
+  if (hyps.size() > static_cast<size_t>(options.hypotheses)) hyps.resize(options.hypotheses);
+  const float icp_cell = static_cast<float>(0.05 * diameter);
+  const CloudGrid icp_grid(fine.points, icp_cell);
+  // Coarse-to-fine radii of ddist / 2 then 0.3 ddist: the clusters' averaged poses are within
+  // about half a voting voxel, and small radii visit 8 grid cells instead of 27.
+  const int coarse_its = std::max(1, options.icp_iterations / 2);
+  for (Hypothesis& h : hyps) {
+    if (Stopped(stop)) return Cancelled();
+    Icp(model.points, fine, icp_grid, 0.5f * icp_cell, coarse_its / 2, h.pose);
+    Icp(model.points, fine, icp_grid, 0.3f * icp_cell, coarse_its - coarse_its / 2, h.pose);
+  }
+  result.timings.refine_ms = MsSince(phase);
+
+  // --- verify, refine the promising ones finely, verify again
+  phase = Clock::now();
+  const float inlier = static_cast<float>(options.inlier_distance * diameter);
+  const CloudGrid verify_grid(fine.points, inlier);
+  float median_z = 1;
+  {
+    std::vector<float> z;
+    for (const Eigen::Vector3f& p : fine.points) {
+      if (p.z() > 0) z.push_back(p.z());
+    }
+    if (!z.empty()) {
+      std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+      median_z = z[z.size() / 2];
+    }
+  }
+  // 1.5 fine voxels per cell: few holes in the scene's range image, and the dense model (half a
+  // ddist apart) fills the self-occlusion one.
+  const float angular_cell =
+      1.5f * std::max(fine_voxel, static_cast<float>(0.5 * model.options.sampling_distance *
+                                                     diameter)) / median_z;
+  const RangeImage scene_range(fine.points, angular_cell);
+  const VerifyContext vctx{&model,
+                           &fine,
+                           &verify_grid,
+                           &scene_range,
+                           angular_cell,
+                           inlier,
+                           static_cast<float>(std::cos(options.inlier_angle_deg * M_PI / 180)),
+                           static_cast<float>(options.free_space_distance * diameter),
+                           inlier};
+  for (Hypothesis& h : hyps) {
+    if (Stopped(stop)) return Cancelled();
+    Verify(vctx, h);
+  }
+  std::stable_sort(hyps.begin(), hyps.end(),
+                   [](const Hypothesis& a, const Hypothesis& b) { return a.score > b.score; });
+  const size_t fine_count =
+      std::min(hyps.size(), static_cast<size_t>(options.max_instances + 2));
+  double refine_extra = 0;
+  for (size_t i = 0; i < fine_count; ++i) {
+    if (Stopped(stop)) return Cancelled();
+    if (hyps[i].score < 0.6 * options.decision_threshold) break;  // ICP will not lift it over
+    const Clock::time_point icp_start = Clock::now();
+    Icp(model.dense, fine, icp_grid, 1.5f * inlier, options.icp_iterations - coarse_its,
+        hyps[i].pose);
+    refine_extra += MsSince(icp_start);
+    Verify(vctx, hyps[i]);
+  }
+  std::stable_sort(hyps.begin(), hyps.end(),
+                   [](const Hypothesis& a, const Hypothesis& b) { return a.score > b.score; });
+
+  // --- decide and drop duplicates: the same centre, or sharing much of the scene support.
+  std::vector<const Hypothesis*> kept;
+  for (const Hypothesis& h : hyps) {
+    if (static_cast<int>(kept.size()) >= options.max_instances) break;
+    const bool present = h.score >= options.decision_threshold &&
+                         h.free_space_violation <= options.max_free_space_violation &&
+                         h.visible >= options.min_visible_points;
+    if (!present) continue;
+    bool duplicate = false;
+    for (const Hypothesis* k : kept) {
+      const double d = (PosedCentre(model, h.pose) - PosedCentre(model, k->pose)).norm();
+      const size_t common = Overlap(h.support, k->support);
+      if (d < options.cluster_distance * diameter ||
+          common * 3 > std::min(h.support.size(), k->support.size())) {
+        duplicate = true;
+        break;
+      }
+    }
+    if (!duplicate) kept.push_back(&h);
+  }
+  auto to_detection = [](const Hypothesis& h, bool present, int instance) {
+    ShapeDetection d;
+    d.pose = h.pose;
+    d.score = h.score;
+    d.present = present;
+    d.instance = instance;
+    d.votes = h.votes;
+    d.free_space_violation = h.free_space_violation;
+    d.visible_points = h.visible;
+    d.supported_points = h.supported;
+    return d;
+  };
+  for (size_t i = 0; i < kept.size(); ++i) {
+    result.detections.push_back(to_detection(*kept[i], true, static_cast<int>(i)));
+  }
+  if (kept.empty() && !hyps.empty()) result.detections.push_back(to_detection(hyps[0], false, 0));
+  result.timings.verify_ms = MsSince(phase) - refine_extra;
+  result.timings.refine_ms += refine_extra;
+  return result;
+}
+
+}  // namespace vision

@@ -1,0 +1,84 @@
+// Recognising a PpfModel in a scene cloud: Drost's voting over point pairs, symmetry-aware pose
+// clustering, point-to-plane ICP, and a visibility-based verification that decides presence.
+#ifndef RECOGNITION_VISION_SHAPE_PPF_MATCHER_H_
+#define RECOGNITION_VISION_SHAPE_PPF_MATCHER_H_
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "vision/shape/oriented_cloud.h"
+#include "vision/shape/ppf_model.h"
+#include "vision/stop.h"
+
+namespace vision {
+
+// Distances are fractions of the model diameter.
+struct PpfMatchOptions {
+  double scene_sampling_distance = 0.05;  // scene voxel, fraction of the model diameter
+  int reference_stride = 5;  // srp: every srp-th subsampled scene point is a reference point
+  // Hinterstoisser 2016: each pair also looks up the 15 neighbouring feature bins on the side its
+  // value is nearest to (robust to noise, about 16x the look-ups), and a per-reference-point flag
+  // lets one quantised scene feature (key, alpha bin) vote once (`vote_once`, cheap: repeated
+  // features of flat regions otherwise dominate). See ppf_matcher.cc for the measurements.
+  bool spread_votes = false;
+  bool vote_once = false;
+  int peaks_per_reference = 3;       // accumulator maxima taken per reference point
+  double cluster_distance = 0.1;     // pose clusters: centre distance, fraction of the diameter
+  double cluster_angle_deg = 24;     // and rotation distance (two angle bins), symmetry-aware
+  int hypotheses = 16;               // best clusters refined and verified
+  double refine_sampling_distance = 0.02;  // voxel of the scene ICP and verification use
+  int icp_iterations = 20;         // per hypothesis, over coarse-to-fine correspondence radii
+  double inlier_distance = 0.02;   // a visible model point is supported within this distance
+  double inlier_angle_deg = 30;    // and this normal angle
+  double free_space_distance = 0.04;  // in front of the measured surface by more: a violation
+  int max_instances = 8;
+  // Presence: score >= decision_threshold and free_space_violation <= max_free_space_violation
+  // and at least min_visible_points visible dense model points. Chosen on the synthetic "tuning"
+  // scenes (seeds 1000-1029 of DISABLED_TuneDecisionThreshold in ppf_matcher_test.cc), never on
+  // Mian: with the object (clutter, noise up to 1 mm) the best score was 0.79-0.90 with violations
+  // <= 0.03; without it, 0.01-0.43, and at most 0.37 among those with violations <= 0.1. 0.45 sits
+  // above every object-free hypothesis and leaves room for about 40 % occlusion by other objects.
+  double decision_threshold = 0.45;
+  double max_free_space_violation = 0.1;
+  int min_visible_points = 30;
+  int threads = 1;  // reference points split over this many threads; 0 = hardware threads
+};
+
+struct ShapeDetection {
+  RigidPose pose;       // camera from object: p_camera = R * p_object + t
+  double score = 0;     // in [0,1]: fraction of the model surface visible from the sensor that the
+                        // scene supports
+  bool present = false;
+  int instance = 0;     // 0-based among present ones
+  double votes = 0;     // the pose cluster's accumulated votes
+  double free_space_violation = 0;  // fraction of visible model points in front of the surface
+  int visible_points = 0;
+  int supported_points = 0;
+};
+
+struct ShapeTimings {
+  double prepare_ms = 0, vote_ms = 0, refine_ms = 0, verify_ms = 0;
+};
+
+struct ShapeRecognition {
+  // Present instances (best score first, at most max_instances, no duplicates), or if none, the
+  // best rejected hypothesis with present = false (none at all when no hypothesis exists).
+  std::vector<ShapeDetection> detections;
+  ShapeTimings timings;
+  int scene_points = 0;  // after subsampling
+  int reference_points = 0;
+};
+
+// `scene` is in the camera frame (sensor at the origin looking along +z for the visibility and
+// free-space checks); normals estimated (oriented toward the origin) when it has none; given
+// normals are re-normalised and points with a zero normal dropped.
+// INVALID_ARGUMENT for an empty scene, non-finite points or normals, a normals count != points
+// count, an empty model or options out of range; CANCELLED when stop asks (polled in every long
+// loop, at least every few ms).
+absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const OrientedCloud& scene,
+                                                const PpfMatchOptions& options = {},
+                                                const StopRequested& stop = {});
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_SHAPE_PPF_MATCHER_H_
