@@ -277,13 +277,12 @@ class ShapeFamily final : public ModelFamily {
     rv1::Timings& timings = *response.mutable_timings();
     timings.set_decode_ms(MsSince(start));
 
-    struct Found {
+    struct Searched {
       const store::CatalogueEntry* entry;
       std::shared_ptr<const vision::PpfModel> model;
-      vision::ShapeDetection detection;
+      vision::ShapeRecognition found;
     };
-    std::vector<Found> present;
-    std::vector<Found> absent;
+    std::vector<Searched> searched;
     for (const store::CatalogueEntry& e : entries) {
       absl::StatusOr<std::shared_ptr<const vision::PpfModel>> model = Model(call, e);
       if (!model.ok()) return model.status();
@@ -291,17 +290,34 @@ class ShapeFamily final : public ModelFamily {
       absl::StatusOr<vision::ShapeRecognition> found =
           Search(**model, *scene, max_instances, call, timings);
       if (!found.ok()) return found.status();
-      bool any = false;
-      for (const vision::ShapeDetection& d : found->detections) {
-        if (d.present) {
-          present.push_back({&e, *model, d});
-          any = true;
-        }
+      searched.push_back({&e, *std::move(model), *std::move(found)});
+    }
+    // A surface one object explains is not evidence for another.
+    std::vector<vision::ModelDetection> all;
+    for (Searched& s : searched) {
+      for (vision::ShapeDetection& d : s.found.detections) all.push_back({s.model.get(), &d});
+    }
+    vision::SuppressExplained(all);
+
+    struct Found {
+      const store::CatalogueEntry* entry;
+      const vision::PpfModel* model;
+      vision::ShapeDetection detection;
+    };
+    std::vector<Found> present;
+    std::vector<Found> absent;
+    for (Searched& s : searched) {
+      int instance = 0;
+      for (vision::ShapeDetection& d : s.found.detections) {
+        if (!d.present) continue;
+        d.instance = instance++;
+        present.push_back({s.entry, s.model.get(), std::move(d)});
       }
-      if (!any) {
-        absent.push_back({&e, *model,
-                          found->detections.empty() ? vision::ShapeDetection{}
-                                                    : found->detections.front()});
+      if (instance == 0) {
+        absent.push_back({s.entry, s.model.get(),
+                          s.found.detections.empty() ? vision::ShapeDetection{}
+                                                     : s.found.detections.front()});
+        absent.back().detection.present = false;
       }
     }
     std::stable_sort(present.begin(), present.end(), [](const Found& a, const Found& b) {

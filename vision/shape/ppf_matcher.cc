@@ -454,12 +454,11 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
   return ok ? absl::OkStatus() : absl::InvalidArgumentError("match options out of range");
 }
 
-}  // namespace
-
-absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const OrientedCloud& scene,
-                                                const PpfMatchOptions& options,
-                                                const StopRequested& stop) {
-  if (absl::Status s = ValidateMatchOptions(options); !s.ok()) return s;
+// RecognizeShape for a scene whose sensor looks along +z.
+absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
+                                                      const OrientedCloud& scene,
+                                                      const PpfMatchOptions& options,
+                                                      const StopRequested& stop) {
   if (scene.points.empty()) return absl::InvalidArgumentError("empty scene");
   if (!scene.normals.empty() && scene.normals.size() != scene.points.size()) {
     return absl::InvalidArgumentError("scene normals count differs from points count");
@@ -645,8 +644,10 @@ absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const Ori
     }
     if (!duplicate) kept.push_back(&h);
   }
-  auto to_detection = [](const Hypothesis& h, bool present, int instance) {
+  auto to_detection = [&fine](const Hypothesis& h, bool present, int instance) {
     ShapeDetection d;
+    d.support.reserve(h.support.size());
+    for (int i : h.support) d.support.push_back(fine.points[i]);
     d.pose = h.pose;
     d.score = h.score;
     d.present = present;
@@ -664,6 +665,82 @@ absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const Ori
   result.timings.verify_ms = MsSince(phase) - refine_extra;
   result.timings.refine_ms += refine_extra;
   return result;
+}
+
+// The rotation taking the scene's mean viewing direction (the mean unit direction from the sensor
+// to its points) onto +z; identity when there is none.
+Eigen::Matrix3d ToViewFrame(const OrientedCloud& scene) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3f& p : scene.points) {
+    const double norm = p.cast<double>().norm();
+    if (norm > 0 && std::isfinite(norm)) sum += p.cast<double>() / norm;
+  }
+  if (!(sum.norm() > 0)) return Eigen::Matrix3d::Identity();
+  return Eigen::Quaterniond::FromTwoVectors(sum.normalized(), Eigen::Vector3d::UnitZ())
+      .toRotationMatrix();
+}
+
+}  // namespace
+
+absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const OrientedCloud& scene,
+                                                const PpfMatchOptions& options,
+                                                const StopRequested& stop) {
+  if (absl::Status s = ValidateMatchOptions(options); !s.ok()) return s;
+  // Visibility and free space need the sensor's rays, and only its position is a convention (the
+  // origin): scanners look along -z as often as cameras along +z (the Mian scans do). The scene is
+  // turned so that its mean viewing direction is +z, and the poses are turned back.
+  const Eigen::Matrix3d to_view = ToViewFrame(scene);
+  if (to_view.isIdentity(1e-9)) return RecognizeInViewFrame(model, scene, options, stop);
+  const Eigen::Matrix3f q = to_view.cast<float>();
+  OrientedCloud turned;
+  turned.points.reserve(scene.points.size());
+  for (const Eigen::Vector3f& p : scene.points) turned.points.push_back(q * p);
+  turned.normals.reserve(scene.normals.size());
+  for (const Eigen::Vector3f& n : scene.normals) turned.normals.push_back(q * n);
+  absl::StatusOr<ShapeRecognition> result = RecognizeInViewFrame(model, turned, options, stop);
+  if (!result.ok()) return result;
+  const Eigen::Matrix3f back = q.transpose();
+  for (ShapeDetection& d : result->detections) {
+    d.pose.rotation = to_view.transpose() * d.pose.rotation;
+    d.pose.translation = to_view.transpose() * d.pose.translation;
+    for (Eigen::Vector3f& p : d.support) p = back * p;
+  }
+  return result;
+}
+
+void SuppressExplained(const std::vector<ModelDetection>& detections, double max_shared) {
+  std::vector<size_t> order;
+  for (size_t i = 0; i < detections.size(); ++i) {
+    if (detections[i].detection->present) order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return detections[a].detection->score > detections[b].detection->score;
+  });
+  std::vector<size_t> kept;
+  for (size_t i : order) {
+    ShapeDetection& weak = *detections[i].detection;
+    for (size_t k : kept) {
+      const PpfModel& model = *detections[k].model;
+      if (detections[k].model == detections[i].model) continue;  // instances: the matcher's job
+      const RigidPose& pose = detections[k].detection->pose;
+      const Eigen::Matrix3f r = pose.rotation.cast<float>();
+      const Eigen::Vector3f t = pose.translation.cast<float>();
+      // The strong detection's surface, posed; a weak support point on it is explained already.
+      const float reach = static_cast<float>(0.02 * model.diameter);
+      std::vector<Eigen::Vector3f> surface;
+      surface.reserve(model.dense.points.size());
+      for (const Eigen::Vector3f& p : model.dense.points) surface.push_back(r * p + t);
+      const CloudGrid grid(surface, reach);
+      size_t shared = 0;
+      for (const Eigen::Vector3f& p : weak.support) shared += grid.Nearest(p, reach) >= 0 ? 1 : 0;
+      if (!weak.support.empty() &&
+          static_cast<double>(shared) > max_shared * static_cast<double>(weak.support.size())) {
+        weak.present = false;
+        break;
+      }
+    }
+    if (weak.present) kept.push_back(i);
+  }
 }
 
 }  // namespace vision

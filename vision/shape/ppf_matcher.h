@@ -54,6 +54,7 @@ struct ShapeDetection {
   double free_space_violation = 0;  // fraction of visible model points in front of the surface
   int visible_points = 0;
   int supported_points = 0;
+  std::vector<Eigen::Vector3f> support;  // the scene points (refinement sample) that support it
 };
 
 struct ShapeTimings {
@@ -78,6 +79,19 @@ struct ShapeRecognition {
 absl::StatusOr<ShapeRecognition> RecognizeShape(const PpfModel& model, const OrientedCloud& scene,
                                                 const PpfMatchOptions& options = {},
                                                 const StopRequested& stop = {});
+
+// One detection of one model, for decisions across models in a scene.
+struct ModelDetection {
+  const PpfModel* model = nullptr;
+  ShapeDetection* detection = nullptr;
+};
+
+// Several models searched in one scene can each fit the same surface: a small, smooth model lies
+// well on part of a big one. Walking present detections best score first, one whose support lies
+// for more than `max_shared` within 2 % of a better detection's diameter of that detection's posed
+// surface is explained already and becomes absent (present = false). Instances of one model are
+// left alone (RecognizeShape already separates them).
+void SuppressExplained(const std::vector<ModelDetection>& detections, double max_shared = 0.5);
 
 }  // namespace vision
 

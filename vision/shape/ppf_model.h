@@ -48,8 +48,8 @@ struct PpfModel {
 
   // The hash table, for every ordered pair (i, j), i != j, of `points`: the entries of feature
   // key k (PpfQuantizer in ppf_features.h) are entries[offsets[k] .. offsets[k + 1]), sorted by
-  // point then j. offsets has KeyCount() + 1 values (about 71k for the defaults), so a look-up is two
-  // loads and a contiguous scan; an entry is 4 bytes.
+  // point then j. offsets has KeyCount() + 1 values (about 71k for the defaults), so a look-up is
+  // two loads and a contiguous scan; an entry is 4 bytes.
   std::vector<uint32_t> offsets;
   std::vector<PpfEntry> entries;
 

@@ -116,6 +116,44 @@ TEST_F(SyntheticTest, ToleratesNoiseAndEstimatesMissingNormals) {
   EXPECT_LT(e.rotation_deg, 3.0);
 }
 
+// A sensor looking along -z (a scanner's convention) sees the same scene turned half about x: the
+// object is found there too, and the pose is in that frame.
+TEST_F(SyntheticTest, AnySensorDirectionFromTheOrigin) {
+  const RigidPose truth = ppftest::MakePose({1, 2, 0.5}, 2.1, {0.03, -0.02, 0.65});
+  OrientedCloud scene = ObjectScene({truth}, 21);
+  const Eigen::Matrix3d half_turn = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  for (Eigen::Vector3f& p : scene.points) p = half_turn.cast<float>() * p;
+  for (Eigen::Vector3f& n : scene.normals) n = half_turn.cast<float>() * n;
+  const ShapeRecognition r = Recognize(*model_, scene);
+  ASSERT_FALSE(r.detections.empty());
+  EXPECT_TRUE(r.detections[0].present);
+  EXPECT_EQ(PresentCount(r), 1);
+  const RigidPose turned{half_turn * truth.rotation, half_turn * truth.translation};
+  const PoseError e = Error(*model_, r.detections[0].pose, turned);
+  EXPECT_LT(e.translation, 0.005);
+  EXPECT_LT(e.rotation_deg, 1.0);
+  EXPECT_GT(r.detections[0].score, 0.8);
+}
+
+// A model of the object's body alone fits the body of the whole object in view: the scene surface
+// is the object's, so across models the body's detection is explained and goes absent.
+TEST_F(SyntheticTest, ASurfaceExplainedByABetterObjectIsNotEvidenceForAnother) {
+  const RigidPose truth = ppftest::MakePose({1, 2, 0.5}, 2.1, {0.03, -0.02, 0.65});
+  const OrientedCloud scene = ObjectScene({truth}, 21, 0, /*clutter=*/0);
+  const PpfModel body = Learn({ppftest::AsymmetricObject()[0]}, 12);
+  ShapeRecognition whole = Recognize(*model_, scene);
+  ShapeRecognition part = Recognize(body, scene);
+  ASSERT_EQ(PresentCount(whole), 1);
+  ASSERT_GE(PresentCount(part), 1);  // on its own, the body is found in the object
+  ASSERT_LT(part.detections[0].score, whole.detections[0].score);
+  std::vector<ModelDetection> all;
+  for (ShapeDetection& d : whole.detections) all.push_back({model_, &d});
+  for (ShapeDetection& d : part.detections) all.push_back({&body, &d});
+  SuppressExplained(all);
+  EXPECT_EQ(PresentCount(whole), 1);
+  EXPECT_EQ(PresentCount(part), 0);
+}
+
 TEST_F(SyntheticTest, FindsTwoInstances) {
   const RigidPose a = ppftest::MakePose({0, 1, 0.2}, 0.7, {-0.09, 0, 0.7});
   const RigidPose b = ppftest::MakePose({1, 0, 1}, 2.5, {0.12, 0.02, 0.75});
@@ -267,10 +305,7 @@ bool LoadXf(const std::string& path, Eigen::Matrix4d* t) {
   return true;
 }
 
-// The Mian scans look along -z; our sensor convention is +z: a half turn about x maps one onto the
-// other (a proper rotation, so the ground truth just composes with it).
-const Eigen::Matrix3d kFlip = Eigen::Vector3d(1, -1, -1).asDiagonal();
-
+// The scene as scanned: its sensor at the origin looks along -z (RecognizeShape finds that).
 void MianCase(const std::string& model_file, const std::string& gt_file,
               const PpfMatchOptions& options = {}) {
   RECOG_REQUIRE_FILE(model_path, testdata::Shared("3d/uwa_mian/models/" + model_file));
@@ -280,15 +315,11 @@ void MianCase(const std::string& model_file, const std::string& gt_file,
   const OrientedCloud model_cloud = LoadPly(model_path);
   OrientedCloud scene = LoadPly(scene_path);
   ASSERT_GT(scene.points.size(), 100000u);
-  for (size_t i = 0; i < scene.points.size(); ++i) {
-    scene.points[i] = kFlip.cast<float>() * scene.points[i];
-    scene.normals[i] = kFlip.cast<float>() * scene.normals[i];
-  }
   Eigen::Matrix4d gt;
   ASSERT_TRUE(LoadXf(gt_path, &gt));
   RigidPose truth;
-  truth.rotation = kFlip * gt.block<3, 3>(0, 0);
-  truth.translation = kFlip * gt.block<3, 1>(0, 3) * 0.001;
+  truth.rotation = gt.block<3, 3>(0, 0);
+  truth.translation = gt.block<3, 1>(0, 3) * 0.001;
 
   auto start = std::chrono::steady_clock::now();
   absl::StatusOr<PpfModel> model = LearnPpfModel(model_cloud);
@@ -322,21 +353,6 @@ TEST(MianRs1Test, Parasaurolophus) {
 }
 TEST(MianRs1Test, Chef) { MianCase("cheff2_simple.ply", "chef-rs1.xf"); }
 
-// Measurements behind the voting defaults (not a test: prints only).
-TEST(MianRs1Test, DISABLED_Variants) {
-  for (int variant : {0, 1, 2}) {
-    for (int stride : {5}) {
-      PpfMatchOptions o;
-      o.spread_votes = variant == 2;
-      o.vote_once = variant >= 1;
-      o.reference_stride = stride;
-      std::cerr << "spread " << o.spread_votes << " vote_once " << o.vote_once << " stride "
-                << stride << "\n";
-      MianCase("parasaurolophus_6700.ply", "parasaurolophus-rs1.xf", o);
-      MianCase("cheff2_simple.ply", "chef-rs1.xf", o);
-    }
-  }
-}
 
 }  // namespace
 }  // namespace vision

@@ -1,7 +1,8 @@
 // Procedural test objects and range-scan-like scenes for the point-pair-feature tests: surfaces
 // built from boxes and ellipsoids (a point on one part's surface is kept when no other part
 // contains it), scanned from a sensor at the origin looking along +z (a z-buffer in an angular grid
-// keeps // only what the sensor sees), with Gaussian noise. Everything is seeded: same seed, same cloud.
+// keeps only what the sensor sees), with Gaussian noise. Everything is seeded: same seed, same
+// cloud.
 #ifndef RECOGNITION_TESTS_VISION_SHAPE_PPF_SYNTHETIC_H_
 #define RECOGNITION_TESTS_VISION_SHAPE_PPF_SYNTHETIC_H_
 
