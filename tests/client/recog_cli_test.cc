@@ -92,7 +92,13 @@ TEST_F(RecogCliTest, BadUsageExitsTwo) {
        {"", "frobnicate", "--bogus list", "--deadline abc list", "--deadline -1 list", "--server",
         "learn", "learn --width-m 0.1 x.png", "learn --name a x.png",
         "learn --name a --width-m wide x.png", "recognize", "recognize --pipeline fast x.png",
-        "get", "get 1 --name a", "delete", "delete 1 --version 0", "list extra", "health x"}) {
+        "get", "get 1 --name a", "delete", "delete 1 --version 0", "list extra", "health x",
+        "learn --name a --mesh m.ply --width-m 0.1", "learn --name a --mesh m.xyz",
+        "learn --name a --mesh m.ply --units inch", "learn --name a --units mm x.png",
+        "recognize --cloud s.ply x.png", "recognize --cloud s.ply --pipeline paper",
+        "recognize --cloud s.ply --annotate out.png", "recognize --units mm x.png", "pose",
+        "pose --object-id 1", "pose --cloud s.ply", "pose --object-id 1 --cloud s.ply --version 0",
+        "pose --object-id 1 --cloud s.ply --max-instances 0"}) {
     const Outcome run = Recog(Server() + " " + args);
     EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
     EXPECT_FALSE(run.err.empty()) << args;
@@ -224,6 +230,53 @@ TEST_F(RecogCliTest, DuplicateModelsAreBothPresent) {
             present["box2"]->fields().at("score").number_value());
   EXPECT_EQ(present["box"]->fields().at("outline").DebugString(),
             present["box2"]->fields().at("outline").DebugString());
+}
+
+// The through-the-service case: learn the parasaurolophus mesh (millimetres) and find it
+// in the full Mian rs1 scan with its pose, as JSON with the pose keys, and as an annotated PLY.
+TEST_F(RecogCliTest, MianParasaurolophusThroughTheCli) {
+  RECOG_REQUIRE_FILE(model, testdata::Shared("3d/uwa_mian/models/parasaurolophus_6700.ply"));
+  RECOG_REQUIRE_FILE(truth, testdata::Shared("3d/uwa_mian/ground_truth/parasaurolophus-rs1.xf"));
+  RECOG_REQUIRE_FILE(scene,
+                     "/usr/share/doc/opencv-doc/examples/surface_matching/data/rs1_normals.ply");
+  const Outcome learned =
+      Recog(Server() + " learn --name parasaurolophus --mesh " + model + " --units mm");
+  ASSERT_EQ(learned.exit_code, 0) << learned.err;
+  EXPECT_NE(learned.out.find("diameter_m=0.31"), std::string::npos) << learned.out;
+  const std::string annotated = (dir_ / "annotated.ply").string();
+  const Outcome run = Recog(Server() + " --json recognize --cloud " + scene +
+                            " --units mm --annotate " + annotated);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Struct response = ParseJson(run.out);
+  const Struct& d =
+      response.fields().at("detections").list_value().values(0).struct_value();
+  EXPECT_TRUE(d.fields().at("present").bool_value()) << run.out;
+  for (const char* key : {"object", "score", "present", "instance", "inliers", "matches", "pose"}) {
+    EXPECT_TRUE(Has(d, key)) << key << " in " << run.out;
+  }
+  const Struct& pose = d.fields().at("pose").struct_value();
+  ASSERT_EQ(pose.fields().at("rotation").list_value().values_size(), 9);
+  ASSERT_EQ(pose.fields().at("translation").list_value().values_size(), 3);
+  // The ground truth's translation (mm) against ours (m): the model origin is near its centre.
+  std::FILE* f = std::fopen(truth.c_str(), "r");
+  ASSERT_NE(f, nullptr);
+  double t[16];
+  for (double& x : t) ASSERT_EQ(std::fscanf(f, "%lf", &x), 1);
+  std::fclose(f);
+  for (int i = 0; i < 3; ++i) {
+    const double got = pose.fields().at("translation").list_value().values(i).number_value();
+    EXPECT_NEAR(got * 1000, t[4 * i + 3], 5.0) << "axis " << i;
+  }
+  const std::string ply = testing_server::ReadFile(annotated);
+  EXPECT_EQ(ply.rfind("ply\nformat ascii 1.0\n", 0), 0u);
+  EXPECT_NE(ply.find(" 230 25 75\n"), std::string::npos) << "no placed model points";
+
+  const Outcome table = Recog(Server() + " pose --object-id " +
+                              d.fields().at("object").struct_value().fields().at("id").string_value() +
+                              " --cloud " + scene + " --units mm");
+  EXPECT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("parasaurolophus"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("t = ("), std::string::npos) << table.out;
 }
 
 TEST_F(RecogCliTest, GetAndDelete) {

@@ -11,4 +11,4 @@ recog_add_test(server_service_test service_test.cc
 recog_add_test(server_end_to_end_test end_to_end_test.cc
   LIBS recognition_test_server opencv_imgproc opencv_imgcodecs)
 recog_add_test(server_shape_family_test shape_family_test.cc
-  LIBS recognition_test_server Eigen3::Eigen)
+  LIBS recognition_test_server recognition_vision_shape Eigen3::Eigen)

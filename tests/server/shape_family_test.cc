@@ -14,6 +14,7 @@
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
 #include "tests/vision/shape/ppf_synthetic.h"
+#include "vision/shape/shape_input.h"
 
 namespace {
 
@@ -50,17 +51,25 @@ std::string AsciiPly(const vision::OrientedCloud& cloud, double unit) {
 constexpr double kFx = 525, kCx = 319.5, kCy = 239.5;
 constexpr int kWidth = 640, kHeight = 480;
 
-// The cloud seen by a 640x480 depth camera (fx = fy = 525): the nearest point per pixel, in
-// float32 metres.
+// The cloud seen by a 640x480 depth camera (fx = fy = 525), in float32 metres: per pixel, the
+// nearest point's tangent plane (from its normal) cut by the pixel's ray, as a sensor measures
+// the surface along its rays rather than at the cloud's points.
 rv1::DepthImage DepthOf(const vision::OrientedCloud& cloud) {
   std::vector<float> depth(kWidth * kHeight, 0.0f);
-  for (const Eigen::Vector3f& p : cloud.points) {
+  std::vector<float> nearest(kWidth * kHeight, 0.0f);
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points[i];
     if (p.z() <= 0) continue;
     const int u = static_cast<int>(std::lround(kFx * p.x() / p.z() + kCx));
     const int v = static_cast<int>(std::lround(kFx * p.y() / p.z() + kCy));
     if (u < 0 || v < 0 || u >= kWidth || v >= kHeight) continue;
-    float& d = depth[v * kWidth + u];
-    if (d == 0 || p.z() < d) d = p.z();
+    const int k = v * kWidth + u;
+    if (nearest[k] != 0 && p.z() >= nearest[k]) continue;
+    nearest[k] = p.z();
+    const Eigen::Vector3f ray((u - kCx) / kFx, (v - kCy) / kFx, 1.0f);
+    const Eigen::Vector3f& n = cloud.normals[i];
+    const float along = n.dot(ray);
+    depth[k] = std::abs(along) > 0.2f * ray.norm() ? n.dot(p) / along : p.z();
   }
   rv1::DepthImage out;
   out.set_encoding(rv1::DEPTH_ENCODING_FLOAT32_M);
@@ -197,6 +206,47 @@ TEST_F(ShapeFamilyTest, DepthImageAndCloudGiveTheSamePose) {
   ASSERT_TRUE(from_cloud.detection().present());
   ASSERT_TRUE(from_depth.detection().present());
   ASSERT_EQ(from_cloud.instances_size(), 1);
+  const vision::RigidPose a = FromProto(from_cloud.detection().pose());
+  const vision::RigidPose b = FromProto(from_depth.detection().pose());
+  EXPECT_LT((a.translation - b.translation).norm() * 1000, 1.0);
+  EXPECT_LT(ppftest::AngleDeg(a.rotation, b.rotation), 0.5);
+}
+
+// Mian rs1 as a +z depth camera at the scanner's place would see it (the scan looks along -z: a
+// half turn about x): the pose from the depth image and from the cloud agree.
+TEST_F(ShapeFamilyTest, MianDepthImageAndCloudGiveTheSamePose) {
+  RECOG_REQUIRE_FILE(model_path, testdata::Shared("3d/uwa_mian/models/parasaurolophus_6700.ply"));
+  RECOG_REQUIRE_FILE(scene_path,
+                     "/usr/share/doc/opencv-doc/examples/surface_matching/data/rs1_normals.ply");
+  rv1::LearnObjectRequest learn;
+  learn.set_name("parasaurolophus");
+  rv1::Mesh& mesh = *learn.mutable_shape()->mutable_mesh();
+  mesh.set_format(rv1::MESH_FORMAT_PLY);
+  mesh.set_unit_m(0.001);
+  mesh.set_data(testing_server::ReadFile(model_path));
+  rv1::LearnObjectResponse learned;
+  ASSERT_TRUE(Learn(learn, &learned).ok());
+
+  absl::StatusOr<vision::ShapeFile> scan =
+      vision::ReadShapeFile(testing_server::ReadFile(scene_path), vision::ShapeFileFormat::kPly,
+                            0.001);
+  ASSERT_TRUE(scan.ok()) << scan.status();
+  vision::OrientedCloud camera = scan->cloud;
+  for (Eigen::Vector3f& p : camera.points) p = Eigen::Vector3f(p.x(), -p.y(), -p.z());
+  for (Eigen::Vector3f& n : camera.normals) n = Eigen::Vector3f(n.x(), -n.y(), -n.z());
+  const rv1::DepthImage depth = DepthOf(camera);
+  camera.normals.clear();  // a depth camera gives none; both requests estimate them alike
+  rv1::EstimatePoseRequest request;
+  request.set_object_id(learned.object().id());
+  SetCloud(camera, *request.mutable_cloud());
+  rv1::EstimatePoseResponse from_cloud;
+  ASSERT_TRUE(Pose(request, &from_cloud).ok());
+  *request.mutable_depth() = depth;
+  rv1::EstimatePoseResponse from_depth;
+  const grpc::Status status = Pose(request, &from_depth);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_TRUE(from_cloud.detection().present());
+  ASSERT_TRUE(from_depth.detection().present());
   const vision::RigidPose a = FromProto(from_cloud.detection().pose());
   const vision::RigidPose b = FromProto(from_depth.detection().pose());
   EXPECT_LT((a.translation - b.translation).norm() * 1000, 1.0);
