@@ -28,19 +28,14 @@ add_library(recog_bench_ppf STATIC
   ppf_datasets.cc
   ppf_eval.cc
   ppf_opencv_pipeline.cc
+  ppf_ours_pipeline.cc
   ppf_runner.cc)
 target_include_directories(recog_bench_ppf PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(recog_bench_ppf PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(recog_bench_ppf
   PUBLIC Eigen3::Eigen absl::status absl::statusor
-  PRIVATE opencv_core opencv_surface_matching absl::strings absl::str_format ${PCL_LIBRARIES})
-# Ours needs the shape library (vision/shape/ppf_matcher.h); off only while it is being written.
-option(RECOG_BENCH_PPF_OURS "recog-bench ppf runs our recogniser" ON)
-if(RECOG_BENCH_PPF_OURS)
-  target_sources(recog_bench_ppf PRIVATE ppf_ours_pipeline.cc)
-  target_compile_definitions(recog_bench_ppf PRIVATE RECOG_BENCH_HAVE_OURS)
-  target_link_libraries(recog_bench_ppf PRIVATE recognition_vision_shape)
-endif()
+  PRIVATE recognition_vision_shape opencv_core opencv_surface_matching absl::strings
+          absl::str_format ${PCL_LIBRARIES})
 
 add_executable(recog-bench recog_bench_main.cc)
 target_compile_definitions(recog-bench PRIVATE

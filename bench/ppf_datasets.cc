@@ -1,13 +1,13 @@
 #include "bench/ppf_datasets.h"
 
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
-
-#include <pcl/io/pcd_io.h>
-#include <pcl/point_types.h>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -203,8 +203,8 @@ absl::StatusOr<PlyMesh> ReadPlyMesh(const fs::path& path) {
     std::map<std::string, int> column;
     for (size_t k = 0; k < e.properties.size(); ++k) column[e.properties[k].name] = k;
     const bool is_vertex = e.name == "vertex";
-    const bool has_normals = is_vertex && column.count("nx") && column.count("ny") &&
-                             column.count("nz");
+    const bool has_normals =
+        is_vertex && column.count("nx") && column.count("ny") && column.count("nz");
     if (is_vertex && !(column.count("x") && column.count("y") && column.count("z"))) {
       return absl::InvalidArgumentError(path.string() + ": vertices without x, y, z");
     }
@@ -221,8 +221,8 @@ absl::StatusOr<PlyMesh> ReadPlyMesh(const fs::path& path) {
         if (!body.Next(p.count_type, &n) || n < 0 || n > 1000) {
           return absl::InvalidArgumentError(bad);
         }
-        const bool indices = e.name == "face" &&
-                             (p.name == "vertex_indices" || p.name == "vertex_index");
+        const bool indices =
+            e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
         for (int j = 0; j < static_cast<int>(n); ++j) {
           double v = 0;
           if (!body.Next(p.type, &v)) return absl::InvalidArgumentError(bad);
@@ -325,11 +325,13 @@ absl::StatusOr<RealSet> LoadMianRs1(const fs::path& shared_data,
     set.models.push_back(MakeModel(t.name, *std::move(cloud)));
     const auto occ = occlusion.find(t.short_name);
     set.cases.push_back(
-        {static_cast<int>(set.models.size()) - 1, 0,
+        {static_cast<int>(set.models.size()) - 1,
+         0,
          {{PoseFromMatrix(*gt, 0.001), occ == occlusion.end() ? NAN : occ->second}}});
   }
-  set.notes.push_back("mian_rs1: T-rex is not a target (trex_small.ply is re-centred, so its GT "
-                      "T-rex-rs1.xf does not apply)");
+  set.notes.push_back(
+      "mian_rs1: T-rex is not a target (trex_small.ply is re-centred, so its GT "
+      "T-rex-rs1.xf does not apply)");
   return set;
 }
 
@@ -363,13 +365,16 @@ absl::StatusOr<RealSet> LoadStanford(const fs::path& shared_data) {
       absl::StatusOr<vision::OrientedCloud> scene = LoadPlyCloud(scene_path, 1.0);
       if (!scene.ok()) return scene.status();
       set.scenes.push_back({scene_path.stem().string(), *std::move(scene)});
-      set.cases.push_back({model_index[*model_name], static_cast<int>(set.scenes.size()) - 1,
+      set.cases.push_back({model_index[*model_name],
+                           static_cast<int>(set.scenes.size()) - 1,
                            {{PoseFromMatrix(*gt, 1.0), 0.0}}});
     }
   }
-  if (set.cases.empty()) return absl::NotFoundError("no Stanford Retrieval scene in " + root.string());
+  if (set.cases.empty())
+    return absl::NotFoundError("no Stanford Retrieval scene in " + root.string());
   if (missing > 0) {
-    set.notes.push_back(absl::StrCat("stanford: ", missing, " of 18 scenes have GT but no scene "
+    set.notes.push_back(absl::StrCat("stanford: ", missing,
+                                     " of 18 scenes have GT but no scene "
                                      "file in the shared data (only Scene0-5 are included)"));
   }
   return set;

@@ -5,11 +5,10 @@
 #ifndef RECOGNITION_BENCH_PPF_DATASETS_H_
 #define RECOGNITION_BENCH_PPF_DATASETS_H_
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "bench/ppf_eval.h"

@@ -1,11 +1,10 @@
 #include "bench/ppf_eval.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
-
-#include <Eigen/Geometry>
 
 namespace bench {
 namespace {
@@ -32,9 +31,9 @@ int NearestInstance(const EvalCase& c, const vision::RigidPose& pose, PoseError*
     const bool ok = IsCorrect(e, c.diameter);
     const bool best_ok = best >= 0 && IsCorrect(*error, c.diameter);
     if (best < 0 || (ok && !best_ok) ||
-        (ok == best_ok && e.translation / c.diameter + e.rotation_deg / kMaxRotationErrorDeg <
-                              error->translation / c.diameter +
-                                  error->rotation_deg / kMaxRotationErrorDeg)) {
+        (ok == best_ok &&
+         e.translation / c.diameter + e.rotation_deg / kMaxRotationErrorDeg <
+             error->translation / c.diameter + error->rotation_deg / kMaxRotationErrorDeg)) {
       best = static_cast<int>(i);
       *error = e;
     }
@@ -72,8 +71,8 @@ double RotationErrorDeg(const Eigen::Matrix3d& truth, const Eigen::Matrix3d& est
     const Eigen::Matrix3d r = s.transpose() * d;
     // About a continuous axis, the best twist leaves only the swing: the angle by which r moves
     // the axis (swing-twist decomposition).
-    best = std::min(best, symmetry.continuous ? VectorAngleDeg(symmetry.axis, r * symmetry.axis)
-                                              : AngleDeg(r));
+    best = std::min(
+        best, symmetry.continuous ? VectorAngleDeg(symmetry.axis, r * symmetry.axis) : AngleDeg(r));
   }
   return best;
 }
@@ -223,9 +222,7 @@ double PpfTally::two_instance_rate() const {
 }
 double PpfTally::false_positive_rate() const { return Ratio(false_positives, absent_cases); }
 double PpfTally::instance_count_accuracy() const { return Ratio(count_correct, cases); }
-double PpfTally::translation_error_pct() const {
-  return Ratio(translation_pct_sum, correct_poses);
-}
+double PpfTally::translation_error_pct() const { return Ratio(translation_pct_sum, correct_poses); }
 double PpfTally::rotation_error_deg() const { return Ratio(rotation_deg_sum, correct_poses); }
 double PpfTally::ms_per_case() const { return Ratio(ms_sum, timed); }
 

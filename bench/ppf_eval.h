@@ -18,12 +18,11 @@
 #ifndef RECOGNITION_BENCH_PPF_EVAL_H_
 #define RECOGNITION_BENCH_PPF_EVAL_H_
 
+#include <Eigen/Core>
 #include <cmath>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "vision/shape/oriented_cloud.h"
 
@@ -52,7 +51,7 @@ double RotationErrorDeg(const Eigen::Matrix3d& truth, const Eigen::Matrix3d& est
                         const Symmetry& symmetry);
 
 struct PoseError {
-  double translation = INFINITY;    // metres, at the centroid
+  double translation = INFINITY;  // metres, at the centroid
   double rotation_deg = INFINITY;
 };
 
@@ -88,10 +87,10 @@ struct Hypothesis {
 
 struct CaseScore {
   int instances = 0;
-  bool recognised = false;           // first reported hypothesis correct
-  bool first_any_correct = false;    // first hypothesis correct, present or not
-  bool lt84 = false;                 // counts towards recognition_rate_lt84
-  double two_instance_score = NAN;   // scenes with two instances only
+  bool recognised = false;          // first reported hypothesis correct
+  bool first_any_correct = false;   // first hypothesis correct, present or not
+  bool lt84 = false;                // counts towards recognition_rate_lt84
+  double two_instance_score = NAN;  // scenes with two instances only
   int reported = 0;
   bool count_correct = false;  // reported == instances
   bool false_positive = false;

@@ -4,9 +4,8 @@
 #include <chrono>
 #include <functional>
 #include <memory>
-#include <sstream>
-
 #include <opencv2/core/utility.hpp>
+#include <sstream>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -16,9 +15,7 @@
 #include "bench/ppf_opencv_pipeline.h"
 #include "bench/ppf_pipeline.h"
 #include "bench/ppf_scenes.h"
-#ifdef RECOG_BENCH_HAVE_OURS
 #include "bench/ppf_ours_pipeline.h"
-#endif
 
 namespace bench {
 namespace {
@@ -116,25 +113,24 @@ PpfSetResult RunSet(const BenchSet& set, Pipelines& pipelines, PpfBenchResult* r
           ms = 1e3 * Seconds(t);
         }
         if (!hyps.ok()) {
-          result->notes.push_back(absl::StrCat(name, " failed on ", set.name, "/", model.name,
-                                               "/", scene.name, ": ", hyps.status().ToString()));
+          result->notes.push_back(absl::StrCat(name, " failed on ", set.name, "/", model.name, "/",
+                                               scene.name, ": ", hyps.status().ToString()));
           hyps = std::vector<Hypothesis>{};
         }
         const CaseScore score = ScoreCase(eval, *hyps, pipeline.decisive());
         out.by_pipeline[name].Add(score, model.diameter, ms);
         out.by_object[model.name][name].Add(score, model.diameter, ms);
         if (record_cases) {
-          result->cases.push_back({name, set.name, model.name, scene.name, score,
-                                   model.diameter, ms});
+          result->cases.push_back(
+              {name, set.name, model.name, scene.name, score, model.diameter, ms});
         }
       }
     }
   }
   out.seconds = Seconds(start);
-  std::string line = absl::StrFormat("[ppf] %-12s %4d cases %6.1f s", set.name,
-                                     out.by_pipeline.empty() ? 0
-                                                             : out.by_pipeline.begin()->second.cases,
-                                     out.seconds);
+  std::string line = absl::StrFormat(
+      "[ppf] %-12s %4d cases %6.1f s", set.name,
+      out.by_pipeline.empty() ? 0 : out.by_pipeline.begin()->second.cases, out.seconds);
   for (const auto& [name, t] : out.by_pipeline) {
     line += absl::StrFormat(" | %s rate %.2f fp %.2f %.0f ms", name, t.recognition_rate(),
                             t.false_positive_rate(), t.ms_per_case());
@@ -182,10 +178,10 @@ BenchSet RealBenchSet(const RealSet& real) {
   for (const RealModel& m : real.models) set.models.push_back(FromRealModel(m));
   auto scenes = std::make_shared<std::vector<RealScene>>(real.scenes);
   for (const RealCase& c : real.cases) {
-    set.cases.push_back({c.model, [scenes, c] {
-                           return SceneData{(*scenes)[c.scene].name, (*scenes)[c.scene].cloud,
-                                            c.truth};
-                         }});
+    set.cases.push_back(
+        {c.model, [scenes, c] {
+           return SceneData{(*scenes)[c.scene].name, (*scenes)[c.scene].cloud, c.truth};
+         }});
   }
   return set;
 }
@@ -197,11 +193,7 @@ bool Wanted(const PpfBenchOptions& options, const std::string& name) {
 
 Pipelines MainPipelines(const PpfBenchOptions& options, PpfBenchResult* result) {
   Pipelines p;
-#ifdef RECOG_BENCH_HAVE_OURS
   if (Wanted(options, "ours")) p.list.push_back(MakeOursPpfPipeline("ours"));
-#else
-  result->notes.push_back("ours: not built (bench built without recognition_vision_shape)");
-#endif
   if (Wanted(options, "opencv")) p.list.push_back(MakeOpenCvPpfPipeline("opencv"));
   for (const auto& q : p.list) {
     result->pipelines.emplace_back(q->name());
@@ -223,14 +215,12 @@ void RunSweep(const PpfBenchOptions& options, const std::vector<BenchSet>& sets,
   };
   std::vector<Config> configs;
   for (double ddist : {0.025, 0.04, 0.05, 0.07}) {
-#ifdef RECOG_BENCH_HAVE_OURS
     for (int srp : {2, 5, 10}) {
       if (!Wanted(options, "ours")) break;
       configs.push_back(
           {MakeOursPpfPipeline("ours", {.sampling_distance = ddist, .reference_stride = srp}),
            {"ours", ddist, "srp", static_cast<double>(srp), {}, 0}});
     }
-#endif
     for (double step : {1.0 / 5, 1.0 / 10, 1.0 / 40}) {
       if (!Wanted(options, "opencv")) break;
       OpenCvPpfOptions o;
@@ -253,11 +243,11 @@ void RunSweep(const PpfBenchOptions& options, const std::vector<BenchSet>& sets,
     }
     const PpfLearnStats& learn = scratch.learn[c.point.pipeline];
     c.point.learn_s = learn.models > 0 ? learn.seconds / learn.models : NAN;
-    progress << absl::StrFormat("[ppf] sweep %-6s ddist %.3f %s %.3f: rate %.2f, %.0f ms, "
-                                "learn %.2f s",
-                                c.point.pipeline, c.point.ddist, c.point.scene_parameter,
-                                c.point.scene_value, c.point.tally.recognition_rate(),
-                                c.point.tally.ms_per_case(), c.point.learn_s)
+    progress << absl::StrFormat(
+                    "[ppf] sweep %-6s ddist %.3f %s %.3f: rate %.2f, %.0f ms, "
+                    "learn %.2f s",
+                    c.point.pipeline, c.point.ddist, c.point.scene_parameter, c.point.scene_value,
+                    c.point.tally.recognition_rate(), c.point.tally.ms_per_case(), c.point.learn_s)
              << std::endl;
     result->sweep.push_back(c.point);
   }
@@ -265,8 +255,7 @@ void RunSweep(const PpfBenchOptions& options, const std::vector<BenchSet>& sets,
 
 }  // namespace
 
-absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options,
-                                           std::ostream& progress) {
+absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::ostream& progress) {
   const Clock::time_point start = Clock::now();
   // One thread for each pipeline's own work: OpenCV's parallel_for_ (surface_matching here has no
   // OpenMP) and ours through PpfMatchOptions::threads.
@@ -297,22 +286,46 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options,
     for (size_t i = 0; i < n; ++i) t[i] = static_cast<int>(i);
     return t;
   };
-  AddSet(RunSet(SyntheticSet("primitives", &primitives, all_targets(primitives.size()), seed_base,
-                             per_count, absent, kPrimitivesNoise, 1),
-                pipelines, &result, false, progress),
+  // Quick: two targets a set (curved ones: OpenCV's training is slowest on planar faces, whose
+  // identical pair features pile up in its hash table).
+  const std::vector<int> primitive_targets =
+      options.quick ? std::vector<int>{1, 2} : all_targets(primitives.size());
+  // OpenCV's trainModel takes minutes per primitive (identical features of planar and
+  // rotationally symmetric faces pile up in its hash-table chains), beyond a smoke test's
+  // minute: --quick runs the primitives with ours alone and says so.
+  Pipelines quick_primitives;
+  if (options.quick) {
+    for (auto& p : pipelines.list) {
+      if (p->name() == "ours") quick_primitives.list.push_back(std::move(p));
+    }
+    result.notes.push_back("--quick: opencv skips the primitives (its training takes minutes "
+                           "per primitive model)");
+  }
+  AddSet(RunSet(SyntheticSet("primitives", &primitives, primitive_targets, seed_base, per_count,
+                             absent, kPrimitivesNoise, 1),
+                options.quick ? quick_primitives : pipelines, &result, false, progress),
          &result);
+  if (options.quick) {
+    // Back into the report order: ours first.
+    std::vector<std::unique_ptr<PpfPipeline>> rest = std::move(pipelines.list);
+    pipelines.list = std::move(quick_primitives.list);
+    for (auto& p : rest) {
+      if (p != nullptr) pipelines.list.push_back(std::move(p));
+    }
+  }
   if (household.ok()) {
-    AddSet(RunSet(SyntheticSet("household", &*household, all_targets(household->size()),
-                               seed_base, per_count, absent, kHouseholdNoise, 2),
+    const std::vector<int> household_targets =
+        options.quick ? std::vector<int>{1, 4} : all_targets(household->size());
+    AddSet(RunSet(SyntheticSet("household", &*household, household_targets, seed_base, per_count,
+                               absent, kHouseholdNoise, 2),
                   pipelines, &result, false, progress),
            &result);
   } else {
     result.notes.push_back("household skipped: " + household.status().ToString());
   }
 
-  absl::StatusOr<RealSet> mian =
-      LoadMianRs1(options.shared_data, options.opencv_surface_data, options.quick,
-                  options.quick ? "parasaurolophus" : "");
+  absl::StatusOr<RealSet> mian = LoadMianRs1(options.shared_data, options.opencv_surface_data,
+                                             options.quick, options.quick ? "parasaurolophus" : "");
   if (mian.ok()) {
     for (const std::string& n : mian->notes) result.notes.push_back(n);
     AddSet(RunSet(RealBenchSet(*mian), pipelines, &result, false, progress), &result);
@@ -376,8 +389,8 @@ void PrintPpfTable(const PpfBenchResult& r, std::ostream& out) {
   out << "\n";
   std::string header = absl::StrFormat("%-14s %-18s %5s", "set", "object", "cases");
   for (const std::string& p : r.pipelines) {
-    header += absl::StrFormat(" | %-6s %6s %6s %6s %6s %8s", p, "1-inst", "2-inst", "rate",
-                              "fp", "ms");
+    header +=
+        absl::StrFormat(" | %-6s %6s %6s %6s %6s %8s", p, "1-inst", "2-inst", "rate", "fp", "ms");
   }
   out << header << "\n" << std::string(header.size(), '-') << "\n";
   for (const PpfSetResult& s : r.sets) {
@@ -410,7 +423,8 @@ void PrintPpfTable(const PpfBenchResult& r, std::ostream& out) {
   };
   row("cases", [](auto&, const PpfTally& t) { return absl::StrCat(t.cases); });
   row("recognition rate", [](auto&, const PpfTally& t) { return Pct(t.recognition_rate()); });
-  row("  occlusion < 84 %", [](auto&, const PpfTally& t) { return Pct(t.recognition_rate_lt84()); });
+  row("  occlusion < 84 %",
+      [](auto&, const PpfTally& t) { return Pct(t.recognition_rate_lt84()); });
   row("  first pose correct, any flag", [](auto&, const PpfTally& t) {
     return Pct(static_cast<double>(t.first_any_correct) / t.present_cases);
   });
@@ -420,7 +434,8 @@ void PrintPpfTable(const PpfBenchResult& r, std::ostream& out) {
   });
   row("translation error (% diam)",
       [](auto&, const PpfTally& t) { return Num(t.translation_error_pct(), 2); });
-  row("rotation error (deg)", [](auto&, const PpfTally& t) { return Num(t.rotation_error_deg(), 2); });
+  row("rotation error (deg)",
+      [](auto&, const PpfTally& t) { return Num(t.rotation_error_deg(), 2); });
   row("ms per object and scene", [](auto&, const PpfTally& t) { return Num(t.ms_per_case(), 1); });
   row("learn s per model", [&](const std::string& p, const PpfTally&) {
     const auto it = r.learn.find(p);
@@ -492,9 +507,9 @@ std::string PpfJson(const PpfBenchResult& r, const std::string& command, bool qu
     }
     j.BoolField("decisive", decisive);
     j.IntField("cases", t.cases);
-    j.NumberField("first_pose_correct_any_flag",
-                  t.present_cases > 0 ? static_cast<double>(t.first_any_correct) / t.present_cases
-                                      : NAN);
+    j.NumberField(
+        "first_pose_correct_any_flag",
+        t.present_cases > 0 ? static_cast<double>(t.first_any_correct) / t.present_cases : NAN);
     j.BeginObject("sets");
     for (const PpfSetResult& s : r.sets) {
       const auto st = s.by_pipeline.find(p);

@@ -1,11 +1,10 @@
 #include "bench/ppf_scenes.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <Eigen/Geometry>
 
 #include "absl/status/status.h"
 #include "bench/ppf_datasets.h"
@@ -40,10 +39,9 @@ class Rng {
   // Uniform on SO(3) (Shoemake's subgroup algorithm).
   Eigen::Matrix3d Rotation() {
     const double u1 = Uniform(), u2 = Uniform(), u3 = Uniform();
-    const Eigen::Quaterniond q(std::sqrt(u1) * std::cos(2 * kPi * u3),
-                               std::sqrt(1 - u1) * std::sin(2 * kPi * u2),
-                               std::sqrt(1 - u1) * std::cos(2 * kPi * u2),
-                               std::sqrt(u1) * std::sin(2 * kPi * u3));
+    const Eigen::Quaterniond q(
+        std::sqrt(u1) * std::cos(2 * kPi * u3), std::sqrt(1 - u1) * std::sin(2 * kPi * u2),
+        std::sqrt(1 - u1) * std::cos(2 * kPi * u2), std::sqrt(u1) * std::sin(2 * kPi * u3));
     return q.normalized().toRotationMatrix();
   }
 
@@ -204,12 +202,12 @@ void ComputeObjectFacts(SceneObject& o) {
 std::vector<SceneObject> MakePrimitives() {
   const Vector3d x = Vector3d::UnitX(), y = Vector3d::UnitY(), z = Vector3d::UnitZ();
   std::vector<SceneObject> objects;
-  const std::vector<Eigen::Vector2d> rectangle = {{0.06, -0.04}, {0.06, 0.04}, {-0.06, 0.04},
-                                                  {-0.06, -0.04}};
-  objects.push_back(Primitive("cuboid", Extrude(rectangle, -0.025, 0.025, 1),
-                              {.rotations = KleinGroup()}, 101));
-  Symmetry cylinder{.rotations = {Eigen::Matrix3d::Identity(), HalfTurn(x)},
-                    .continuous = true, .axis = z};
+  const std::vector<Eigen::Vector2d> rectangle = {
+      {0.06, -0.04}, {0.06, 0.04}, {-0.06, 0.04}, {-0.06, -0.04}};
+  objects.push_back(
+      Primitive("cuboid", Extrude(rectangle, -0.025, 0.025, 1), {.rotations = KleinGroup()}, 101));
+  Symmetry cylinder{
+      .rotations = {Eigen::Matrix3d::Identity(), HalfTurn(x)}, .continuous = true, .axis = z};
   objects.push_back(
       Primitive("cylinder", Extrude(Ellipse(0.035, 0.035, 72), -0.05, 0.05, 1), cylinder, 102));
   objects.push_back(Primitive("elliptic_prism", Extrude(Ellipse(0.05, 0.03, 72), -0.03, 0.03, 1),
@@ -217,10 +215,10 @@ std::vector<SceneObject> MakePrimitives() {
   objects.push_back(Primitive("hexagonal_frustum",
                               Extrude(Ellipse(0.05, 0.05, 6), -0.035, 0.035, 0.6),
                               {.rotations = CyclicGroup(z, 6)}, 104));
-  objects.push_back(Primitive("pyramid", Extrude(Ellipse(0.05 * std::sqrt(2.0),
-                                                         0.05 * std::sqrt(2.0), 4, kPi / 4),
-                                                 -0.03, 0.05, 0),
-                              {.rotations = CyclicGroup(z, 4)}, 105));
+  objects.push_back(Primitive(
+      "pyramid",
+      Extrude(Ellipse(0.05 * std::sqrt(2.0), 0.05 * std::sqrt(2.0), 4, kPi / 4), -0.03, 0.05, 0),
+      {.rotations = CyclicGroup(z, 4)}, 105));
   (void)y;
   return objects;
 }
@@ -287,8 +285,8 @@ DepthRender RenderDepth(const std::vector<RenderItem>& items, const Camera& cam)
     std::vector<Vector3d> v(mesh.vertices.size());
     std::vector<Eigen::Vector2d> uv(mesh.vertices.size());
     for (size_t i = 0; i < v.size(); ++i) {
-      v[i] = item.camera_from_object.rotation * mesh.vertices[i] +
-             item.camera_from_object.translation;
+      v[i] =
+          item.camera_from_object.rotation * mesh.vertices[i] + item.camera_from_object.translation;
       uv[i] = {cam.fx * v[i].x() / v[i].z() + cam.cx, cam.fy * v[i].y() / v[i].z() + cam.cy};
     }
     for (const Eigen::Vector3i& f : mesh.faces) {
@@ -298,8 +296,8 @@ DepthRender RenderDepth(const std::vector<RenderItem>& items, const Camera& cam)
       const double area = (pb - pa).x() * (pc - pa).y() - (pb - pa).y() * (pc - pa).x();
       if (std::abs(area) < 1e-12) continue;  // edge-on
       const int u0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.x(), pb.x(), pc.x()}))));
-      const int u1 = std::min(cam.width - 1,
-                              static_cast<int>(std::floor(std::max({pa.x(), pb.x(), pc.x()}))));
+      const int u1 =
+          std::min(cam.width - 1, static_cast<int>(std::floor(std::max({pa.x(), pb.x(), pc.x()}))));
       const int v0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.y(), pb.y(), pc.y()}))));
       const int v1 = std::min(cam.height - 1,
                               static_cast<int>(std::floor(std::max({pa.y(), pb.y(), pc.y()}))));
@@ -400,9 +398,9 @@ SyntheticScene RenderScene(const std::vector<SceneObject>& catalogue, const Scen
   const double elevation = (spec.bin ? rng.Uniform(55, 80) : rng.Uniform(40, 75)) * kPi / 180;
   const double azimuth = rng.Uniform(0, 2 * kPi);
   const Vector3d look(rng.Uniform(-0.03, 0.03), rng.Uniform(-0.03, 0.03), 0.03);
-  const Vector3d eye = look + distance * Vector3d(std::cos(elevation) * std::cos(azimuth),
-                                                  std::cos(elevation) * std::sin(azimuth),
-                                                  std::sin(elevation));
+  const Vector3d eye =
+      look + distance * Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                 std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
   const Vector3d forward = (look - eye).normalized();
   const Vector3d right = forward.cross(Vector3d::UnitZ()).normalized();
   const Vector3d down = forward.cross(right);
@@ -431,9 +429,8 @@ SyntheticScene RenderScene(const std::vector<SceneObject>& catalogue, const Scen
     const SceneObject& o = catalogue[p.object];
     // p_world = R (p_object - centroid) + position.
     const vision::RigidPose pose = to_camera(p.rotation, p.position - p.rotation * o.centroid);
-    scene.objects.push_back({.object = p.object,
-                             .is_target = p.object == spec.target,
-                             .pose = pose});
+    scene.objects.push_back(
+        {.object = p.object, .is_target = p.object == spec.target, .pose = pose});
     items.push_back({&o.mesh, pose, static_cast<int>(k)});
   }
   const DepthRender render = RenderDepth(items, camera);
@@ -441,7 +438,8 @@ SyntheticScene RenderScene(const std::vector<SceneObject>& catalogue, const Scen
     PlacedObject& o = scene.objects[k];
     o.occlusion = std::clamp(
         1 - VisibleArea(render, static_cast<int>(k), camera) / catalogue[o.object].area, 0.0, 1.0);
-    o.pixels = static_cast<int>(std::count(render.label.begin(), render.label.end(), static_cast<int>(k)));
+    o.pixels =
+        static_cast<int>(std::count(render.label.begin(), render.label.end(), static_cast<int>(k)));
   }
 
   // Back-projection with Kinect-like noise along the ray.

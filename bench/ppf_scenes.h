@@ -7,12 +7,11 @@
 #ifndef RECOGNITION_BENCH_PPF_SCENES_H_
 #define RECOGNITION_BENCH_PPF_SCENES_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "bench/ppf_eval.h"
@@ -95,12 +94,12 @@ double VisibleArea(const DepthRender& render, int label, const Camera& camera);
 // What a scene asks for.
 struct SceneSpec {
   uint64_t seed = 0;
-  int target = 0;         // index into the catalogue
-  int instances = 1;      // 0, 1 or 2 copies of the target
-  int distractors = 3;    // other catalogue objects (distinct, never the target)
-  bool bin = false;       // four 12 cm walls around the 50x40 cm floor
+  int target = 0;                 // index into the catalogue
+  int instances = 1;              // 0, 1 or 2 copies of the target
+  int distractors = 3;            // other catalogue objects (distinct, never the target)
+  bool bin = false;               // four 12 cm walls around the 50x40 cm floor
   double noise_fraction = 0.007;  // depth noise sigma as a fraction of the target's diameter
-  int tag = 0;            // mixed into the seed so that sets do not share layouts
+  int tag = 0;                    // mixed into the seed so that sets do not share layouts
 };
 
 struct PlacedObject {
@@ -115,8 +114,8 @@ struct PlacedObject {
 struct SyntheticScene {
   SceneSpec spec;
   Camera camera;
-  vision::OrientedCloud cloud;       // camera frame, metres, no normals
-  std::vector<int> point_labels;     // per cloud point: index into `objects`, or -1 for support
+  vision::OrientedCloud cloud;        // camera frame, metres, no normals
+  std::vector<int> point_labels;      // per cloud point: index into `objects`, or -1 for support
   std::vector<PlacedObject> objects;  // targets first
   double noise_sigma = 0;             // metres
 };
@@ -131,8 +130,8 @@ SyntheticScene RenderScene(const std::vector<SceneObject>& catalogue, const Scen
                            const Camera& camera = {});
 
 // Seeds. The tuning seeds are for choosing options; results are reported on the test seeds only.
-inline constexpr uint64_t kTuningSeedBase = 0;    // seeds 0..49
-inline constexpr uint64_t kTestSeedBase = 1000;   // seeds 1000..1099
+inline constexpr uint64_t kTuningSeedBase = 0;   // seeds 0..49
+inline constexpr uint64_t kTestSeedBase = 1000;  // seeds 1000..1099
 
 // The scene list of one catalogue object: `per_count` scenes with one target instance, then
 // `per_count` with two, then `absent` with none, seeds consecutive from the base. Odd seeds are

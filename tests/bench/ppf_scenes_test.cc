@@ -1,10 +1,10 @@
 #include "bench/ppf_scenes.h"
 
-#include <cmath>
-#include <numbers>
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <gtest/gtest.h>
+#include <cmath>
+#include <numbers>
 
 #include "bench/ppf_eval.h"
 
@@ -36,7 +36,8 @@ bool OnMesh(const Mesh& mesh, const Vector3d& p, double tolerance) {
 Mesh Cube(double side) {
   const double h = side / 2;
   Mesh m;
-  for (int i = 0; i < 8; ++i) m.vertices.emplace_back(i & 1 ? h : -h, i & 2 ? h : -h, i & 4 ? h : -h);
+  for (int i = 0; i < 8; ++i)
+    m.vertices.emplace_back(i & 1 ? h : -h, i & 2 ? h : -h, i & 4 ? h : -h);
   // Outward winding, two triangles a side.
   m.faces = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
              {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
@@ -48,8 +49,12 @@ vision::RigidPose At(const Matrix3d& r, const Vector3d& t) { return {r, t}; }
 TEST(PpfScenesTest, NoiseFreePointsLieOnThePosedMeshes) {
   const std::vector<SceneObject> primitives = MakePrimitives();
   for (int target = 0; target < static_cast<int>(primitives.size()); ++target) {
-    SceneSpec spec{.seed = 7, .target = target, .instances = 2, .distractors = 3,
-                   .bin = target % 2 == 1, .noise_fraction = 0};
+    SceneSpec spec{.seed = 7,
+                   .target = target,
+                   .instances = 2,
+                   .distractors = 3,
+                   .bin = target % 2 == 1,
+                   .noise_fraction = 0};
     const SyntheticScene scene = RenderScene(primitives, spec);
     ASSERT_EQ(scene.cloud.points.size(), scene.point_labels.size());
     ASSERT_GE(scene.objects.size(), 2u);
@@ -112,7 +117,8 @@ TEST(PpfScenesTest, SameSeedSameSceneOtherSeedOtherScene) {
   // The tag separates sets that share seeds.
   other = spec;
   other.tag = 9;
-  EXPECT_NE(a.objects[0].pose.translation, RenderScene(primitives, other).objects[0].pose.translation);
+  EXPECT_NE(a.objects[0].pose.translation,
+            RenderScene(primitives, other).objects[0].pose.translation);
 }
 
 TEST(PpfScenesTest, NoiseHasTheRequestedSigmaAlongTheRay) {
@@ -225,14 +231,16 @@ TEST(PpfEvalTest, RotationErrorIsSymmetryAware) {
                           .continuous = true};
   EXPECT_NEAR(RotationErrorDeg(truth, truth * rot(137, Vector3d::UnitZ()), cylinder), 0, 1e-6);
   EXPECT_NEAR(RotationErrorDeg(truth, truth * rot(180, Vector3d::UnitX()), cylinder), 0, 1e-6);
-  EXPECT_NEAR(RotationErrorDeg(truth, truth * rot(80, Vector3d::UnitZ()) *
-                                          rot(9, Vector3d::UnitX()), cylinder), 9, 1e-6);
+  EXPECT_NEAR(RotationErrorDeg(
+                  truth, truth * rot(80, Vector3d::UnitZ()) * rot(9, Vector3d::UnitX()), cylinder),
+              9, 1e-6);
 }
 
 TEST(PpfEvalTest, TwoInstanceScoreFollowsTheSeed) {
   EvalCase c;
   c.diameter = 0.1;
-  c.truth = {{At(Matrix3d::Identity(), {0, 0, 1}), 0.5}, {At(Matrix3d::Identity(), {0.2, 0, 1}), 0.5}};
+  c.truth = {{At(Matrix3d::Identity(), {0, 0, 1}), 0.5},
+             {At(Matrix3d::Identity(), {0.2, 0, 1}), 0.5}};
   const Hypothesis first{At(Matrix3d::Identity(), {0.2, 0.002, 1})};
   const Hypothesis second{At(Matrix3d::Identity(), {0, 0, 1.003})};
   const Hypothesis clutter{At(Matrix3d::Identity(), {0.5, 0, 1})};
