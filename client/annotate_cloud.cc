@@ -14,8 +14,12 @@ absl::Status WriteAnnotatedCloud(const vision::OrientedCloud& scene,
                                  const std::vector<recognition::v1::Detection>& detections,
                                  const std::string& path) {
   // Distinct, saturated colours; instances past the last reuse them.
-  constexpr std::array<std::array<int, 3>, 6> kColours = {
-      {{230, 25, 75}, {60, 180, 75}, {0, 130, 200}, {245, 130, 48}, {145, 30, 180}, {70, 240, 240}}};
+  constexpr std::array<std::array<int, 3>, 6> kColours = {{{230, 25, 75},
+                                                           {60, 180, 75},
+                                                           {0, 130, 200},
+                                                           {245, 130, 48},
+                                                           {145, 30, 180},
+                                                           {70, 240, 240}}};
   size_t placed = 0;
   for (const recognition::v1::Detection& d : detections) {
     if (!d.present()) continue;

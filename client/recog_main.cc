@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -247,6 +248,23 @@ void PrintTimings(const rv1::Timings& t) {
       t.decode_ms(), t.features_ms(), t.match_ms(), t.verify_ms(), t.total_ms());
 }
 
+// Sends `request`, prints the answer, then lets `annotate` draw it.
+int SendRecognize(const Session& session, const rv1::RecognizeRequest& request,
+                  const std::string& path,
+                  const std::function<absl::Status(const rv1::RecognizeResponse&)>& annotate) {
+  Progress(absl::StrCat("recognizing in ", path, "..."));
+  absl::StatusOr<rv1::RecognizeResponse> response = session.client.Recognize(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+  } else {
+    PrintDetectionTable(response->detections());
+    PrintTimings(response->timings());
+  }
+  if (absl::Status s = annotate(*response); !s.ok()) return Failed(s);
+  return 0;
+}
+
 // `recognize --cloud FILE`: the 3D path.
 int RecognizeCloud(const Session& session, const cli::Args& args, rv1::RecognizeRequest& request) {
   if (!args.operands.empty()) return Usage("recognize --cloud FILE takes no IMAGE");
@@ -263,21 +281,12 @@ int RecognizeCloud(const Session& session, const cli::Args& args, rv1::Recognize
   // The file goes into the request; a copy stays behind only to be annotated.
   *request.mutable_cloud_file() = annotate.has_value() ? read.mesh : std::move(read.mesh);
 
-  Progress(absl::StrCat("recognizing in ", path, "..."));
-  absl::StatusOr<rv1::RecognizeResponse> response = session.client.Recognize(request);
-  if (!response.ok()) return Failed(response.status());
-  if (session.json) {
-    PrintJson(*response);
-  } else {
-    PrintDetectionTable(response->detections());
-    PrintTimings(response->timings());
-  }
-  if (annotate.has_value()) {
-    const std::vector<rv1::Detection> found(response->detections().begin(),
-                                            response->detections().end());
-    if (absl::Status s = AnnotateCloud(read.mesh, found, *annotate); !s.ok()) return Failed(s);
-  }
-  return 0;
+  return SendRecognize(session, request, path, [&](const rv1::RecognizeResponse& response) {
+    if (!annotate.has_value()) return absl::OkStatus();
+    const std::vector<rv1::Detection> found(response.detections().begin(),
+                                            response.detections().end());
+    return AnnotateCloud(read.mesh, found, *annotate);
+  });
 }
 
 int Recognize(const Session& session, const std::vector<std::string>& argv) {
@@ -305,21 +314,10 @@ int Recognize(const Session& session, const std::vector<std::string>& argv) {
   *request.mutable_image()->mutable_encoded()->mutable_data() =
       annotate.has_value() ? *image : *std::move(image);
 
-  Progress(absl::StrCat("recognizing in ", path, "..."));
-  absl::StatusOr<rv1::RecognizeResponse> response = session.client.Recognize(request);
-  if (!response.ok()) return Failed(response.status());
-  if (session.json) {
-    PrintJson(*response);
-  } else {
-    PrintDetectionTable(response->detections());
-    PrintTimings(response->timings());
-  }
-  if (annotate.has_value()) {
-    if (absl::Status s = cli::WriteAnnotated(*image, *response, *annotate); !s.ok()) {
-      return Failed(s);
-    }
-  }
-  return 0;
+  return SendRecognize(session, request, path, [&](const rv1::RecognizeResponse& response) {
+    if (!annotate.has_value()) return absl::OkStatus();
+    return cli::WriteAnnotated(*image, response, *annotate);
+  });
 }
 
 int Pose(const Session& session, const std::vector<std::string>& argv) {

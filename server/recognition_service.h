@@ -81,7 +81,8 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
   absl::Status RecognizeInput(grpc::ServerContext* context,
                               const recognition::v1::RecognizeRequest& request,
                               recognition::v1::RecognizeResponse& response);
-  absl::Status Pose(grpc::ServerContext* context, const recognition::v1::EstimatePoseRequest& request,
+  absl::Status Pose(grpc::ServerContext* context,
+                    const recognition::v1::EstimatePoseRequest& request,
                     recognition::v1::EstimatePoseResponse& response);
   absl::Status List(const recognition::v1::ListObjectsRequest& request,
                     recognition::v1::ListObjectsResponse& response);

@@ -130,6 +130,20 @@ absl::StatusOr<vision::OrientedCloud> SceneCloud(const rv1::PointCloud* cloud,
   return scene;
 }
 
+// The scene of a Recognize or EstimatePose request; the time it took in `timings`.
+template <typename Request>
+absl::StatusOr<vision::OrientedCloud> DecodeScene(const Request& request, const FamilyCall& call,
+                                                  rv1::Timings& timings) {
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<vision::OrientedCloud> scene =
+      SceneCloud(request.has_cloud() ? &request.cloud() : nullptr,
+                 request.has_depth() ? &request.depth() : nullptr,
+                 request.has_cloud_file() ? &request.cloud_file() : nullptr, call.limits,
+                 call.stop);
+  timings.set_decode_ms(MsSince(start));
+  return scene;
+}
+
 void PoseToProto(const vision::RigidPose& pose, rv1::Pose& out) {
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) out.add_rotation(pose.rotation(r, c));
@@ -267,15 +281,9 @@ class ShapeFamily final : public ModelFamily {
   absl::Status Recognize(const FamilyCall& call, const std::vector<store::CatalogueEntry>& entries,
                          const rv1::RecognizeRequest& request, uint32_t max_instances,
                          rv1::RecognizeResponse& response) const override {
-    const Clock::time_point start = Clock::now();
-    absl::StatusOr<vision::OrientedCloud> scene =
-        SceneCloud(request.has_cloud() ? &request.cloud() : nullptr,
-                   request.has_depth() ? &request.depth() : nullptr,
-                   request.has_cloud_file() ? &request.cloud_file() : nullptr, call.limits,
-                   call.stop);
-    if (!scene.ok()) return scene.status();
     rv1::Timings& timings = *response.mutable_timings();
-    timings.set_decode_ms(MsSince(start));
+    absl::StatusOr<vision::OrientedCloud> scene = DecodeScene(request, call, timings);
+    if (!scene.ok()) return scene.status();
 
     struct Searched {
       const store::CatalogueEntry* entry;
@@ -346,15 +354,9 @@ class ShapeFamily final : public ModelFamily {
     if (request.has_cloud_file()) {
       if (absl::Status s = CheckFile(request.cloud_file(), "cloud_file"); !s.ok()) return s;
     }
-    const Clock::time_point start = Clock::now();
-    absl::StatusOr<vision::OrientedCloud> scene =
-        SceneCloud(request.has_cloud() ? &request.cloud() : nullptr,
-                   request.has_depth() ? &request.depth() : nullptr,
-                   request.has_cloud_file() ? &request.cloud_file() : nullptr, call.limits,
-                   call.stop);
-    if (!scene.ok()) return scene.status();
     rv1::Timings& timings = *response.mutable_timings();
-    timings.set_decode_ms(MsSince(start));
+    absl::StatusOr<vision::OrientedCloud> scene = DecodeScene(request, call, timings);
+    if (!scene.ok()) return scene.status();
     absl::StatusOr<std::shared_ptr<const vision::PpfModel>> model = Model(call, entry);
     if (!model.ok()) return model.status();
     if (*model == nullptr) return absl::NotFoundError("deleted meanwhile");

@@ -271,9 +271,10 @@ TEST_F(RecogCliTest, MianParasaurolophusThroughTheCli) {
   EXPECT_EQ(ply.rfind("ply\nformat ascii 1.0\n", 0), 0u);
   EXPECT_NE(ply.find(" 230 25 75\n"), std::string::npos) << "no placed model points";
 
-  const Outcome table = Recog(Server() + " pose --object-id " +
-                              d.fields().at("object").struct_value().fields().at("id").string_value() +
-                              " --cloud " + scene + " --units mm");
+  const std::string id =
+      d.fields().at("object").struct_value().fields().at("id").string_value();
+  const Outcome table =
+      Recog(Server() + " pose --object-id " + id + " --cloud " + scene + " --units mm");
   EXPECT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("parasaurolophus"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("t = ("), std::string::npos) << table.out;
