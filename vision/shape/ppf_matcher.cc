@@ -6,9 +6,11 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <random>
 #include <thread>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "absl/status/status.h"
@@ -450,8 +452,95 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
                   o.icp_iterations >= 0 && o.inlier_distance > 0 && o.inlier_distance <= 0.5 &&
                   o.inlier_angle_deg > 0 && o.inlier_angle_deg <= 180 &&
                   o.free_space_distance > 0 && o.max_instances >= 1 && o.threads >= 0 &&
+                  o.background_plane_extent > 0 && o.background_plane_fraction > 0 &&
+                  o.background_plane_fraction <= 1 && o.background_plane_distance > 0 &&
                   std::isfinite(o.decision_threshold) && std::isfinite(o.max_free_space_violation);
   return ok ? absl::OkStatus() : absl::InvalidArgumentError("match options out of range");
+}
+
+// `scene` without its background planes (see PpfMatchOptions::remove_background_planes): up to
+// four times, the plane through three sample points with the most points within the distance and
+// 45 degrees of its normal (200 deterministic draws), refitted to those points, goes when it is
+// large and wide enough. Three points, not a point and its normal: one noisy normal tilts a
+// 40 cm table by more than the distance at its edges. CANCELLED if `stop` asks.
+absl::StatusOr<OrientedCloud> WithoutBackgroundPlanes(const OrientedCloud& scene, double diameter,
+                                                      const PpfMatchOptions& options,
+                                                      const StopRequested& stop) {
+  constexpr int kMaxPlanes = 4;
+  constexpr int kDraws = 200;
+  const float cos_angle = std::cos(static_cast<float>(45 * M_PI / 180));
+  const float distance = static_cast<float>(options.background_plane_distance * diameter);
+  const size_t n = scene.points.size();
+  std::vector<bool> removed(n, false);
+  std::mt19937 rng(12345);
+  const auto inliers_of = [&](const Eigen::Vector3f& normal, float offset,
+                              std::vector<int>* out) {
+    int count = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (removed[i] || std::abs(normal.dot(scene.points[i]) - offset) > distance ||
+          std::abs(normal.dot(scene.normals[i])) < cos_angle) {
+        continue;
+      }
+      ++count;
+      if (out != nullptr) out->push_back(static_cast<int>(i));
+    }
+    return count;
+  };
+  for (int plane = 0; plane < kMaxPlanes; ++plane) {
+    std::vector<int> candidates;
+    for (size_t i = 0; i < n; ++i) {
+      if (!removed[i]) candidates.push_back(static_cast<int>(i));
+    }
+    if (candidates.size() < 3) break;
+    int best_count = 0;
+    Eigen::Vector3f best_normal = Eigen::Vector3f::UnitZ();
+    float best_offset = 0;
+    std::uniform_int_distribution<size_t> pick(0, candidates.size() - 1);
+    for (int draw = 0; draw < kDraws; ++draw) {
+      if (Stopped(stop)) return Cancelled();
+      const Eigen::Vector3f& a = scene.points[candidates[pick(rng)]];
+      const Eigen::Vector3f& b = scene.points[candidates[pick(rng)]];
+      const Eigen::Vector3f& c = scene.points[candidates[pick(rng)]];
+      Eigen::Vector3f normal = (b - a).cross(c - a);
+      if (!(normal.norm() > 1e-12f)) continue;
+      normal.normalize();
+      const float offset = normal.dot(a);
+      const int count = inliers_of(normal, offset, nullptr);
+      if (count > best_count) {
+        best_count = count;
+        best_normal = normal;
+        best_offset = offset;
+      }
+    }
+    if (static_cast<double>(best_count) < options.background_plane_fraction * n) break;
+    std::vector<int> inliers;
+    inliers_of(best_normal, best_offset, &inliers);
+    // Least-squares refit (the draw's normal is one noisy point's), then the final inliers.
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int i : inliers) mean += scene.points[i].cast<double>();
+    mean /= static_cast<double>(inliers.size());
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (int i : inliers) {
+      const Eigen::Vector3d d = scene.points[i].cast<double>() - mean;
+      scatter += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+    Eigen::Vector3f normal = eig.eigenvectors().col(0).cast<float>();
+    if (normal.dot(best_normal) < 0) normal = -normal;
+    inliers.clear();
+    inliers_of(normal, normal.dot(mean.cast<float>()), &inliers);
+    // Wide: its narrower in-plane extent, from the spread (a uniform strip W wide: W^2 / 12).
+    const double width = std::sqrt(12 * eig.eigenvalues()(1) / static_cast<double>(best_count));
+    if (width < options.background_plane_extent * diameter) break;
+    for (int i : inliers) removed[i] = true;
+  }
+  OrientedCloud out;
+  for (size_t i = 0; i < n; ++i) {
+    if (removed[i]) continue;
+    out.points.push_back(scene.points[i]);
+    out.normals.push_back(scene.normals[i]);
+  }
+  return out;
 }
 
 // RecognizeShape for a scene whose sensor looks along +z.
@@ -506,7 +595,17 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
     }
   }
   if (Stopped(stop)) return Cancelled();
-  const OrientedCloud fine = SubsampleCloud(oriented, fine_voxel, group_angle);
+  // The whole measured surface bounds free space; the objects' part of it is matched.
+  const OrientedCloud measured = SubsampleCloud(oriented, fine_voxel, group_angle);
+  OrientedCloud fine;
+  if (options.remove_background_planes) {
+    absl::StatusOr<OrientedCloud> objects =
+        WithoutBackgroundPlanes(measured, diameter, options, stop);
+    if (!objects.ok()) return objects.status();
+    fine = *std::move(objects);
+  } else {
+    fine = measured;
+  }
   // The voting sample is plain voxel averaging: normal-aware grouping (kept for the model and the
   // fine sample) gave 2.5x the points on Mian rs1 (1401 vs 554; the scan's normals are noisy) and
   // 5-7x the voting time, with the same poses.
@@ -580,7 +679,7 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
   float median_z = 1;
   {
     std::vector<float> z;
-    for (const Eigen::Vector3f& p : fine.points) {
+    for (const Eigen::Vector3f& p : measured.points) {
       if (p.z() > 0) z.push_back(p.z());
     }
     if (!z.empty()) {
@@ -593,7 +692,7 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
   const float angular_cell =
       1.5f * std::max(fine_voxel, static_cast<float>(0.5 * model.options.sampling_distance *
                                                      diameter)) / median_z;
-  const RangeImage scene_range(fine.points, angular_cell);
+  const RangeImage scene_range(measured.points, angular_cell);
   const VerifyContext vctx{&model,
                            &fine,
                            &verify_grid,

@@ -31,6 +31,16 @@ struct PpfMatchOptions {
   double inlier_distance = 0.02;   // a visible model point is supported within this distance
   double inlier_angle_deg = 30;    // and this normal angle
   double free_space_distance = 0.04;  // in front of the measured surface by more: a violation
+  // Background planes (a table, a bin's walls: planes over `background_plane_extent` diameters
+  // across holding at least `background_plane_fraction` of the scene sample, points within
+  // `background_plane_distance` of the plane) are left out of voting, refinement and support, but
+  // kept for the free-space check. A primitive then cannot borrow support from the table (the
+  // seed's Figure 4: planar faces found in the background); on the tuning Primitives scenes it
+  // halves the spurious detections on other objects (docs/results.md). At most 4 planes.
+  bool remove_background_planes = true;
+  double background_plane_extent = 2.0;
+  double background_plane_fraction = 0.1;
+  double background_plane_distance = 0.025;
   int max_instances = 8;
   // Presence: score >= decision_threshold and free_space_violation <= max_free_space_violation
   // and at least min_visible_points visible dense model points. Chosen on the synthetic "tuning"
