@@ -14,6 +14,7 @@ struct OursPpfOptions {
   double sampling_distance = 0.05;        // PpfOptions::sampling_distance (ddist)
   double scene_sampling_distance = 0.05;  // PpfMatchOptions::scene_sampling_distance
   int reference_stride = 5;               // PpfMatchOptions::reference_stride (srp)
+  bool remove_background_planes = true;   // PpfMatchOptions::remove_background_planes
 };
 
 // The defaults above must equal the library's (checked in the .cc). One thread.

@@ -195,6 +195,17 @@ Pipelines MainPipelines(const PpfBenchOptions& options, PpfBenchResult* result) 
   Pipelines p;
   if (Wanted(options, "ours")) p.list.push_back(MakeOursPpfPipeline("ours"));
   if (Wanted(options, "opencv")) p.list.push_back(MakeOpenCvPpfPipeline("opencv"));
+  // Only when asked for by name: the peer trained as its sample trains it (0.025 of the diameter,
+  // the mode that finds the parasaurolophus first in rs1; minutes per model on other sets).
+  if (Wanted(options, "opencv-sample")) {
+    p.list.push_back(MakeOpenCvPpfPipeline(
+        "opencv-sample", {.sampling_step = 0.025, .distance_step = 0.025}));
+  }
+  // Ablation, only when asked for by name: background planes kept as evidence.
+  if (Wanted(options, "ours-with-planes")) {
+    p.list.push_back(
+        MakeOursPpfPipeline("ours-with-planes", {.remove_background_planes = false}));
+  }
   for (const auto& q : p.list) {
     result->pipelines.emplace_back(q->name());
     result->decisive[std::string(q->name())] = q->decisive();

@@ -43,7 +43,9 @@ constexpr std::string_view kUsage =
     "  --tuning            the synthetic tuning seeds (0-24) instead of the test seeds (1000-)\n"
     "  --sweep             also both pipelines over ddist x scene sampling (tuning scenes and\n"
     "                      the 12k rs1), recall vs ms, in the JSON under \"sweep\"\n"
-    "  --pipeline NAME     run only this pipeline (repeatable; default both)\n"
+    "  --pipeline NAME     run only this pipeline (repeatable; default both); also\n"
+    "                      ours-with-planes: ours with background planes kept as evidence;\n"
+    "                      opencv-sample: the peer trained at 0.025 as its sample does\n"
     "  --model/--scene/--gt  one Mian-format case (PLY with normals, .xf p_scene = T p_model)\n"
     "  --units mm|m        of those files (default mm)\n"
     "\n"
@@ -167,7 +169,9 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
       if (a == "--scene") options.scene = v;
       if (a == "--gt") options.gt = v;
       if (a == "--pipeline") {
-        if (v != "ours" && v != "opencv") return Usage("--pipeline is ours or opencv");
+        if (v != "ours" && v != "opencv" && v != "opencv-sample" && v != "ours-with-planes") {
+          return Usage("--pipeline is ours, opencv, opencv-sample or ours-with-planes");
+        }
         pipelines.emplace_back(v);
       }
       if (a == "--units") {
