@@ -1,10 +1,12 @@
 #include "bench/ppf_datasets.h"
 
+#include <pcl/PolygonMesh.h>
+#include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
 #include <cmath>
-#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -24,67 +26,6 @@ absl::StatusOr<std::string> ReadBytes(const fs::path& path) {
   s << in.rdbuf();
   return s.str();
 }
-
-struct PlyProperty {
-  std::string name;
-  std::string type;        // scalar type, or the list's item type
-  std::string count_type;  // non-empty for a list
-};
-
-struct PlyElement {
-  std::string name;
-  int64_t count = 0;
-  std::vector<PlyProperty> properties;
-};
-
-int TypeSize(const std::string& t) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" ||
-      t == "float32") {
-    return 4;
-  }
-  if (t == "double" || t == "float64") return 8;
-  return 0;
-}
-
-template <typename T>
-T Load(const char* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-
-double LoadBinary(const char* p, const std::string& t) {
-  if (t == "char" || t == "int8") return Load<int8_t>(p);
-  if (t == "uchar" || t == "uint8") return Load<uint8_t>(p);
-  if (t == "short" || t == "int16") return Load<int16_t>(p);
-  if (t == "ushort" || t == "uint16") return Load<uint16_t>(p);
-  if (t == "int" || t == "int32") return Load<int32_t>(p);
-  if (t == "uint" || t == "uint32") return Load<uint32_t>(p);
-  if (t == "float" || t == "float32") return Load<float>(p);
-  return Load<double>(p);
-}
-
-// Reads values one at a time from the body, ASCII or binary little-endian.
-class PlyBody {
- public:
-  PlyBody(std::string_view body, bool binary) : body_(body), binary_(binary), text_(body_) {}
-  bool Next(const std::string& type, double* value) {
-    if (!binary_) return static_cast<bool>(text_ >> *value);
-    const int size = TypeSize(type);
-    if (size == 0 || pos_ + size > body_.size()) return false;
-    *value = LoadBinary(body_.data() + pos_, type);
-    pos_ += size;
-    return true;
-  }
-
- private:
-  std::string body_;
-  bool binary_;
-  std::istringstream text_;
-  size_t pos_ = 0;
-};
 
 void AddFan(const std::vector<int>& polygon, int64_t vertex_count,
             std::vector<Eigen::Vector3i>* faces) {
@@ -156,90 +97,30 @@ absl::StatusOr<std::string> IniModel(const fs::path& ini) {
 }  // namespace
 
 absl::StatusOr<PlyMesh> ReadPlyMesh(const fs::path& path) {
-  absl::StatusOr<std::string> bytes = ReadBytes(path);
-  if (!bytes.ok()) return bytes.status();
-  const size_t end = bytes->find("end_header");
-  if (bytes->rfind("ply", 0) != 0 || end == std::string::npos) {
-    return absl::InvalidArgumentError(path.string() + ": not a PLY file");
+  pcl::PolygonMesh file;
+  if (!fs::exists(path)) return absl::NotFoundError(absl::StrCat("cannot read ", path.string()));
+  if (pcl::io::loadPLYFile(path.string(), file) < 0) {
+    return absl::InvalidArgumentError(path.string() + ": not a PLY file PCL can read");
   }
-  std::istringstream header(bytes->substr(0, end));
-  std::vector<PlyElement> elements;
-  bool binary = false;
-  for (std::string line; std::getline(header, line);) {
-    std::istringstream words(line);
-    std::string w;
-    words >> w;
-    if (w == "format") {
-      std::string format;
-      words >> format;
-      if (format == "binary_little_endian") {
-        binary = true;
-      } else if (format != "ascii") {
-        return absl::InvalidArgumentError(path.string() + ": unsupported PLY format " + format);
-      }
-    } else if (w == "element") {
-      PlyElement e;
-      words >> e.name >> e.count;
-      elements.push_back(e);
-    } else if (w == "property" && !elements.empty()) {
-      PlyProperty p;
-      std::string t;
-      words >> t;
-      if (t == "list") {
-        words >> p.count_type >> p.type >> p.name;
-      } else {
-        p.type = t;
-        words >> p.name;
-      }
-      elements.back().properties.push_back(p);
-    }
+  const auto has = [&](const char* field) {
+    return std::any_of(file.cloud.fields.begin(), file.cloud.fields.end(),
+                       [&](const pcl::PCLPointField& f) { return f.name == field; });
+  };
+  if (!has("x") || !has("y") || !has("z")) {
+    return absl::InvalidArgumentError(path.string() + ": vertices without x, y, z");
   }
-  size_t body_start = bytes->find('\n', end);
-  if (body_start == std::string::npos) return absl::InvalidArgumentError(path.string() + ": empty");
-  PlyBody body(std::string_view(*bytes).substr(body_start + 1), binary);
+  const bool normals = has("normal_x") && has("normal_y") && has("normal_z");
+  pcl::PointCloud<pcl::PointNormal> points;
+  pcl::fromPCLPointCloud2(file.cloud, points);
   PlyMesh mesh;
-  const std::string bad = path.string() + ": truncated or malformed PLY body";
-  for (const PlyElement& e : elements) {
-    std::map<std::string, int> column;
-    for (size_t k = 0; k < e.properties.size(); ++k) column[e.properties[k].name] = k;
-    const bool is_vertex = e.name == "vertex";
-    const bool has_normals =
-        is_vertex && column.count("nx") && column.count("ny") && column.count("nz");
-    if (is_vertex && !(column.count("x") && column.count("y") && column.count("z"))) {
-      return absl::InvalidArgumentError(path.string() + ": vertices without x, y, z");
-    }
-    std::vector<double> row(e.properties.size());
-    for (int64_t i = 0; i < e.count; ++i) {
-      std::vector<int> polygon;
-      for (size_t k = 0; k < e.properties.size(); ++k) {
-        const PlyProperty& p = e.properties[k];
-        if (p.count_type.empty()) {
-          if (!body.Next(p.type, &row[k])) return absl::InvalidArgumentError(bad);
-          continue;
-        }
-        double n = 0;
-        if (!body.Next(p.count_type, &n) || n < 0 || n > 1000) {
-          return absl::InvalidArgumentError(bad);
-        }
-        const bool indices =
-            e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
-        for (int j = 0; j < static_cast<int>(n); ++j) {
-          double v = 0;
-          if (!body.Next(p.type, &v)) return absl::InvalidArgumentError(bad);
-          if (indices) polygon.push_back(static_cast<int>(v));
-        }
-      }
-      if (is_vertex) {
-        mesh.vertices.emplace_back(row[column["x"]], row[column["y"]], row[column["z"]]);
-        if (has_normals) {
-          mesh.normals.emplace_back(row[column["nx"]], row[column["ny"]], row[column["nz"]]);
-        }
-      } else if (!polygon.empty()) {
-        AddFan(polygon, static_cast<int64_t>(mesh.vertices.size()), &mesh.faces);
-      }
-    }
+  for (const pcl::PointNormal& p : points.points) {
+    mesh.vertices.emplace_back(p.x, p.y, p.z);
+    if (normals) mesh.normals.emplace_back(p.normal_x, p.normal_y, p.normal_z);
   }
-  if (mesh.vertices.empty()) return absl::InvalidArgumentError(path.string() + ": no vertices");
+  for (const pcl::Vertices& polygon : file.polygons) {
+    const std::vector<int> indices(polygon.vertices.begin(), polygon.vertices.end());
+    AddFan(indices, static_cast<int64_t>(mesh.vertices.size()), &mesh.faces);
+  }
   return mesh;
 }
 

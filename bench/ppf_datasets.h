@@ -24,9 +24,9 @@ struct PlyMesh {
   std::vector<Eigen::Vector3i> faces;
 };
 
-// ASCII and binary little-endian PLY. The bench reads PLY itself rather than through
-// vision::ReadShapeFile because it needs the faces (to render meshes) and, for Mian, the file's
-// own per-vertex normals, where ReadShapeFile resamples a mesh with face normals.
+// Read with PCL. Not through vision::ReadShapeFile: the bench needs the faces (to render meshes)
+// and, for Mian, the file's own per-vertex normals, where ReadShapeFile resamples a mesh with face
+// normals. Bench data is trusted; the service's files go through ReadShapeFile's checks.
 absl::StatusOr<PlyMesh> ReadPlyMesh(const std::filesystem::path& path);
 
 // A 4x4 row-major matrix as text (Mian's and the Retrieval set's .xf): p_scene = T p_model.

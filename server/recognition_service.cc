@@ -92,6 +92,15 @@ std::string SourceName(rv1::LearnObjectRequest::SourceCase source) {
   }
 }
 
+// A request's max_instances, resolved: 0 is the default; INVALID_ARGUMENT above the cap.
+absl::StatusOr<uint32_t> MaxInstances(uint32_t requested) {
+  if (requested > kMaxMaxInstances) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_instances: at most ", kMaxMaxInstances, ", got ", requested));
+  }
+  return requested == 0 ? kDefaultMaxInstances : requested;
+}
+
 // FAILED_PRECONDITION unless `entry` was stored with the method `family` decodes.
 absl::Status CheckMethod(const ModelFamily& family, const store::CatalogueEntry& entry) {
   if (entry.model.method == family.method()) return absl::OkStatus();
@@ -334,12 +343,8 @@ absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
     if (f->Accepts(request.input_case())) family = f.get();
   }
   if (absl::Status s = family->CheckRecognize(request); !s.ok()) return s;
-  if (request.max_instances() > kMaxMaxInstances) {
-    return absl::InvalidArgumentError(absl::StrCat("max_instances: at most ", kMaxMaxInstances,
-                                                   ", got ", request.max_instances()));
-  }
-  const uint32_t max_instances =
-      request.max_instances() == 0 ? kDefaultMaxInstances : request.max_instances();
+  absl::StatusOr<uint32_t> max_instances = MaxInstances(request.max_instances());
+  if (!max_instances.ok()) return max_instances.status();
 
   absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
   if (!store.ok()) return store.status();
@@ -369,7 +374,7 @@ absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
   const FamilyCall call{**store, *cache_, options_.limits, stop};
-  const absl::Status status = family->Recognize(call, entries, request, max_instances, response);
+  const absl::Status status = family->Recognize(call, entries, request, *max_instances, response);
   if (absl::IsCancelled(status)) return stop.Status();
   if (!status.ok()) return status;
   response.mutable_timings()->set_total_ms(MsSince(start));
@@ -383,10 +388,8 @@ absl::Status RecognitionService::Pose(grpc::ServerContext* context,
   if (request.input_case() == rv1::EstimatePoseRequest::INPUT_NOT_SET) {
     return absl::InvalidArgumentError("input is required: image, cloud, depth or cloud_file");
   }
-  if (request.max_instances() > kMaxMaxInstances) {
-    return absl::InvalidArgumentError(absl::StrCat("max_instances: at most ", kMaxMaxInstances,
-                                                   ", got ", request.max_instances()));
-  }
+  absl::StatusOr<uint32_t> max_instances = MaxInstances(request.max_instances());
+  if (!max_instances.ok()) return max_instances.status();
   absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
   if (!store.ok()) return store.status();
   const std::string what = ObjectName(request.object_id());
@@ -413,9 +416,7 @@ absl::Status RecognitionService::Pose(grpc::ServerContext* context,
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
   const FamilyCall call{**store, *cache_, options_.limits, stop};
-  const uint32_t max_instances =
-      request.max_instances() == 0 ? kDefaultMaxInstances : request.max_instances();
-  const absl::Status status = family->EstimatePose(call, entry, request, max_instances, response);
+  const absl::Status status = family->EstimatePose(call, entry, request, *max_instances, response);
   if (absl::IsCancelled(status)) return stop.Status();
   if (!status.ok()) return NamedNotFound(status, absl::StrCat(what, " version ", version));
   response.mutable_timings()->set_total_ms(MsSince(start));
