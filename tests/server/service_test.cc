@@ -5,6 +5,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <grpcpp/client_context.h>
@@ -553,10 +554,17 @@ TEST_F(GatedServiceTest, QueuedCallGivesUpAtItsDeadline) {
     EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
     EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::milliseconds(250));
   }
-  // The waiter left the line and the slot is free again: a call with a generous deadline goes
-  // through.
-  rv1::RecognizeResponse response;
-  grpc::Status status = Recognize(RecognizeRequestFor(png), &response);
+  // The waiter leaves the line at its own deadline, which the server may notice a little after the
+  // client did; a client that backs off as the busy message asks then goes through. A waiter that
+  // never left would keep this RESOURCE_EXHAUSTED for the whole second.
+  grpc::Status status;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  do {
+    rv1::RecognizeResponse response;
+    status = Recognize(RecognizeRequestFor(png), &response);
+    if (status.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  } while (std::chrono::steady_clock::now() < give_up);
   EXPECT_TRUE(status.ok()) << status.error_message();
 }
 
