@@ -37,10 +37,24 @@ target_link_libraries(recog_bench_ppf
   PRIVATE recognition_vision_shape opencv_core opencv_surface_matching absl::strings
           absl::str_format ${PCL_LIBRARIES})
 
+# The tracking suite: teabox-layout datasets, rendered box sequences, OpenCV contrib's rapid as the
+# peer, and TrackStream end to end through a loopback server.
+add_library(recog_bench_track STATIC
+  track_dataset.cc
+  track_scenes.cc
+  track_rapid.cc
+  track_runner.cc)
+target_include_directories(recog_bench_track PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(recog_bench_track
+  PUBLIC recognition_vision_tracking opencv_core absl::status absl::statusor
+  PRIVATE recognition_service recognition_store recognition_proto gRPC::grpc++ opencv_imgproc
+          opencv_imgcodecs opencv_calib3d opencv_rapid absl::strings absl::str_format)
+
 add_executable(recog-bench recog_bench_main.cc)
 target_compile_definitions(recog-bench PRIVATE
   RECOG_SURFACE_MATCHING_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}/../surface_matching/data")
-target_link_libraries(recog-bench PRIVATE recog_bench_planar recog_bench_ppf opencv_core)
+target_link_libraries(recog-bench PRIVATE recog_bench_planar recog_bench_ppf recog_bench_track
+  opencv_core)
 
 add_executable(recog-microbench planar_microbench.cc)
 target_link_libraries(recog-microbench PRIVATE

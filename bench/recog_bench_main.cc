@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "bench/planar_runner.h"
 #include "bench/ppf_runner.h"
 #include "bench/repeatability.h"
+#include "bench/track_runner.h"
 
 namespace {
 
@@ -24,6 +26,22 @@ constexpr std::string_view kUsage =
     "       recog-bench ppf [--json FILE] [--shared-data DIR] [--surface-data DIR]\n"
     "                       [--quick] [--tuning] [--sweep] [--pipeline ours|opencv]...\n"
     "       recog-bench ppf --model F --scene F --gt F [--units mm|m] [--json FILE]\n"
+    "       recog-bench track [--json FILE] [--dataset DIR]... [--shared-data DIR] [--quick]\n"
+    "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
+    "\n"
+    "track: our edge tracker (vision::TrackSession, default options) from the first frame's\n"
+    "ground truth (ours) and from our recogniser's pose (ours_from_recognition: the face\n"
+    "largest in frame 1, rectified from it by the ground truth, learned with the CAD model),\n"
+    "and OpenCV contrib's rapid (Rapid, 100 lines, radius 20, OpenCV's test settings) from\n"
+    "the ground truth, one thread each, on every --dataset (default\n"
+    "tracking/teabox_blender) and on rendered box sequences (smooth, fast_motion,\n"
+    "motion_blur, illumination, partial_occlusion, full_occlusion); then TrackStream end to\n"
+    "end (1 and 4 streams, frames sent as fast as the stream takes them).\n"
+    "  --dataset DIR       a teabox-layout folder (repeatable)\n"
+    "  --principal-point-offset PX  added to the datasets' cx, cy (default -0.5: Blender\n"
+    "                      writes the image centre in pixel-corner coordinates)\n"
+    "  --quick             40 rendered frames a condition, 200 streamed frames\n"
+    "  --no-synthetic / --no-stream  skip those parts\n"
     "\n"
     "ppf: our shape recogniser (RecognizeShape, default options) and OpenCV's\n"
     "PPF3DDetector(0.05, 0.05) + match(1/40, 0.05) + ICP(100, 0.005, 2.5, 8) on its top 2\n"
@@ -196,6 +214,61 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
   return WriteJson(json_path, bench::PpfJson(*result, command, options.quick));
 }
 
+int RunTrack(const std::vector<std::string_view>& args) {
+  bench::TrackBenchOptions options;
+  std::string json_path;
+  std::string shared = DefaultSharedData();
+  bool stream = true;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--quick") {
+      options.quick = true;
+    } else if (a == "--no-synthetic") {
+      options.synthetic = false;
+    } else if (a == "--no-stream") {
+      stream = false;
+    } else if (a == "--json" || a == "--dataset" || a == "--shared-data" ||
+               a == "--principal-point-offset") {
+      if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
+      const std::string v(args[++i]);
+      if (a == "--json") json_path = v;
+      if (a == "--dataset") options.datasets.push_back(v);
+      if (a == "--shared-data") shared = v;
+      if (a == "--principal-point-offset") {
+        char* end = nullptr;
+        options.principal_point_offset_px = std::strtod(v.c_str(), &end);
+        if (end == v.c_str() || *end != '\0') return Usage("--principal-point-offset: a number");
+      }
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+  if (options.datasets.empty()) {
+    options.datasets.push_back(shared + "/tracking/teabox_blender");
+  }
+  absl::StatusOr<bench::TrackBenchResult> result = bench::RunTrackBench(options, std::cout);
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  std::optional<bench::StreamFigures> figures;
+  if (stream) {
+    absl::StatusOr<bench::StreamFigures> s =
+        bench::RunStreamBench(options, options.quick ? 200 : 1000, std::cout);
+    if (!s.ok()) {
+      std::cerr << "recog-bench: " << s.status() << "\n";
+      return 1;
+    }
+    figures = *s;
+  }
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path,
+                   bench::TrackBenchJson(*result, figures.has_value() ? &*figures : nullptr));
+}
+
 }  // namespace
 
 int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::string& command) {
@@ -247,6 +320,7 @@ int main(int argc, char** argv) {
   }
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
   if (args[0] == "ppf") return RunPpf({args.begin() + 1, args.end()}, command);
+  if (args[0] == "track") return RunTrack({args.begin() + 1, args.end()});
   if (args[0] == "repeatability") {
     return RunRepeatabilitySuite({args.begin() + 1, args.end()}, command);
   }

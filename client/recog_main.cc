@@ -23,6 +23,7 @@
 #include "client/annotate_cloud.h"
 #include "client/cli_args.h"
 #include "client/recognition_client.h"
+#include "vision/io/camera_file.h"
 #include "vision/shape/shape_input.h"
 
 namespace {
@@ -46,6 +47,10 @@ commands:
   pose --object-id ID --cloud FILE [--units m|mm] [--version N] [--max-instances N]
        [--annotate OUT.ply]
                             the 6D pose of every instance of one 3D object
+  pose --object-id ID --intrinsics FILE [--version N] [--max-instances N]
+       [--annotate OUT.png] IMAGE
+                            the 6D pose of every instance of one planar object; FILE is the
+                            camera's OpenCV YAML/XML calibration or ViSP XML
   list                      every object in the catalogue
   get ID | get --name NAME  one object and its versions
   delete ID [--version N]   delete an object, or only its version N
@@ -320,16 +325,55 @@ int Recognize(const Session& session, const std::vector<std::string>& argv) {
   });
 }
 
+// The intrinsics of a camera file (OpenCV YAML/XML or ViSP XML) as the API carries them.
+absl::StatusOr<rv1::CameraIntrinsics> ReadIntrinsics(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFile(path);
+  if (!bytes.ok()) return bytes.status();
+  absl::StatusOr<vision::CameraFile> file = vision::ParseCameraFile(*bytes);
+  if (!file.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": ", std::string(file.status().message())));
+  }
+  rv1::CameraIntrinsics k;
+  k.set_fx(file->fx);
+  k.set_fy(file->fy);
+  k.set_cx(file->cx);
+  k.set_cy(file->cy);
+  for (double d : file->distortion) k.add_distortion(d);
+  return k;
+}
+
+// Prints an EstimatePose answer: every present instance, or the best rejected hypothesis.
+void PrintPose(const Session& session, const rv1::EstimatePoseResponse& response) {
+  if (session.json) {
+    PrintJson(response);
+    return;
+  }
+  google::protobuf::RepeatedPtrField<rv1::Detection> rows = response.instances();
+  if (rows.empty()) *rows.Add() = response.detection();
+  PrintDetectionTable(rows);
+  PrintTimings(response.timings());
+}
+
 int Pose(const Session& session, const std::vector<std::string>& argv) {
   absl::StatusOr<cli::Args> args = cli::ParseArgs(
-      argv,
-      {.with_value = {"object-id", "cloud", "units", "version", "max-instances", "annotate"}});
+      argv, {.with_value = {"object-id", "cloud", "units", "version", "max-instances", "annotate",
+                            "intrinsics"}});
   if (!args.ok()) return Usage(args.status().message());
   const std::optional<std::string> id = args->Last("object-id");
-  const std::optional<std::string> path = args->Last("cloud");
-  if (!id.has_value() || !path.has_value() || !args->operands.empty()) {
-    return Usage("pose needs --object-id ID and --cloud FILE");
+  const std::optional<std::string> cloud = args->Last("cloud");
+  const std::optional<std::string> intrinsics = args->Last("intrinsics");
+  if (!id.has_value()) return Usage("pose needs --object-id ID");
+  if (cloud.has_value() == (args->operands.size() == 1) || args->operands.size() > 1) {
+    return Usage("pose needs --cloud FILE (3D objects) or one IMAGE with --intrinsics FILE");
   }
+  if (cloud.has_value() && intrinsics.has_value()) {
+    return Usage("--intrinsics is for images; a --cloud is already metric");
+  }
+  if (!cloud.has_value() && !intrinsics.has_value()) {
+    return Usage("pose IMAGE needs --intrinsics FILE (OpenCV YAML/XML or ViSP XML)");
+  }
+  if (!cloud.has_value() && args->Last("units").has_value()) return Usage("--units goes with --cloud");
   rv1::EstimatePoseRequest request;
   request.set_object_id(*id);
   if (std::optional<std::string> version = args->Last("version")) {
@@ -347,26 +391,40 @@ int Pose(const Session& session, const std::vector<std::string>& argv) {
     request.set_max_instances(n);
   }
   const std::optional<std::string> annotate = args->Last("annotate");
-  if (annotate.has_value() && !absl::EndsWith(absl::AsciiStrToLower(*annotate), ".ply")) {
-    return Usage("--annotate writes a .ply file");
+  const std::string extension = cloud.has_value() ? ".ply" : ".png";
+  if (annotate.has_value() && !absl::EndsWith(absl::AsciiStrToLower(*annotate), extension)) {
+    return Usage(absl::StrCat("--annotate writes a ", extension, " file here"));
   }
-  FileRead read = Read3dFile(*path, *args);
+
+  if (!cloud.has_value()) {
+    const std::string& path = args->operands[0];
+    absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
+    if (!k.ok()) return Failed(k.status());
+    *request.mutable_intrinsics() = *std::move(k);
+    absl::StatusOr<std::string> image = ReadFile(path);
+    if (!image.ok()) return Failed(image.status());
+    *request.mutable_image()->mutable_encoded()->mutable_data() = *image;
+    Progress(absl::StrCat("estimating the pose of object ", *id, " in ", path, "..."));
+    absl::StatusOr<rv1::EstimatePoseResponse> response = session.client.EstimatePose(request);
+    if (!response.ok()) return Failed(response.status());
+    PrintPose(session, *response);
+    if (annotate.has_value()) {
+      rv1::RecognizeResponse drawn;
+      *drawn.mutable_detections() = response->instances();
+      if (absl::Status s = cli::WriteAnnotated(*image, drawn, *annotate); !s.ok()) return Failed(s);
+    }
+    return 0;
+  }
+
+  FileRead read = Read3dFile(*cloud, *args);
   if (!read.usage.empty()) return Usage(read.usage);
   if (!read.status.ok()) return Failed(read.status);
   request.set_include_model_points(annotate.has_value());
   *request.mutable_cloud_file() = annotate.has_value() ? read.mesh : std::move(read.mesh);
-
-  Progress(absl::StrCat("estimating the pose of object ", *id, " in ", *path, "..."));
+  Progress(absl::StrCat("estimating the pose of object ", *id, " in ", *cloud, "..."));
   absl::StatusOr<rv1::EstimatePoseResponse> response = session.client.EstimatePose(request);
   if (!response.ok()) return Failed(response.status());
-  if (session.json) {
-    PrintJson(*response);
-  } else {
-    google::protobuf::RepeatedPtrField<rv1::Detection> rows = response->instances();
-    if (rows.empty()) *rows.Add() = response->detection();
-    PrintDetectionTable(rows);
-    PrintTimings(response->timings());
-  }
+  PrintPose(session, *response);
   if (annotate.has_value()) {
     const std::vector<rv1::Detection> found(response->instances().begin(),
                                             response->instances().end());

@@ -9,4 +9,12 @@ void SetObjectRef(const store::CatalogueEntry& entry, recognition::v1::Detection
   ref.set_version(entry.model.version);
 }
 
+void PoseToProto(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation,
+                 recognition::v1::Pose& out) {
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.add_rotation(rotation(r, c));
+  }
+  for (int i = 0; i < 3; ++i) out.add_translation(translation(i));
+}
+
 }  // namespace server

@@ -6,8 +6,11 @@
 #define RECOGNITION_SERVER_MODEL_FAMILY_H_
 
 #include <cstdint>
+#include <memory>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -30,6 +33,19 @@ struct FamilyCall {
   ModelCache& cache;
   const InputLimits& limits;
   const vision::StopRequested& stop;  // the call's deadline and cancellation
+};
+
+// One object followed through one TrackStream. Not thread-safe: one per stream.
+class FrameTracker {
+ public:
+  virtual ~FrameTracker() = default;
+
+  // Tracks the object in `frame`, filling `response`'s state, pose, contour, quality,
+  // residual_px and detected. INVALID_ARGUMENT for a frame that cannot be used (unreadable, or not
+  // the size of the stream's first frame): the stream reports it and goes on; CANCELLED when `stop`
+  // asks; other errors end the stream.
+  virtual absl::Status Track(const recognition::v1::Image& frame, const vision::StopRequested& stop,
+                             recognition::v1::TrackResponse& response) = 0;
 };
 
 class ModelFamily {
@@ -72,10 +88,21 @@ class ModelFamily {
                                     const recognition::v1::EstimatePoseRequest& request,
                                     uint32_t max_instances,
                                     recognition::v1::EstimatePoseResponse& response) const = 0;
+
+  // A tracker of `entry`'s object for the stream `first` opens (its intrinsics, initial pose and
+  // options; its frame, if any, is not processed here). INVALID_ARGUMENT for bad options,
+  // FAILED_PRECONDITION when the object cannot be tracked (e.g. it has no CAD model).
+  virtual absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
+      const FamilyCall& call, const store::CatalogueEntry& entry,
+      const recognition::v1::TrackRequest& first) const = 0;
 };
 
 // Names `entry` (id, name, version) in `detection`.
 void SetObjectRef(const store::CatalogueEntry& entry, recognition::v1::Detection& detection);
+
+// Writes a camera-frame pose, row-major.
+void PoseToProto(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation,
+                 recognition::v1::Pose& out);
 
 }  // namespace server
 

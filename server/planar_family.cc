@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -10,9 +11,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "server/camera_input.h"
 #include "server/image_input.h"
+#include "server/planar_tracker.h"
 #include "vision/planar/planar_model.h"
+#include "vision/planar/planar_pose.h"
 #include "vision/planar/planar_recognizer.h"
+#include "vision/tracking/cad_model.h"
 
 namespace server {
 
@@ -54,6 +59,19 @@ void DetectionToProto(const vision::PlanarDetection& d, rv1::Detection& out) {
   }
   out.set_inliers(static_cast<uint32_t>(std::max(0, d.inliers)));
   out.set_matches(static_cast<uint32_t>(std::max(0, d.matches)));
+}
+
+// Sets `out.pose` from a present detection of `model` seen by `camera`; leaves it empty when the
+// homography gives no pose in front of the camera.
+absl::Status SetPose(const vision::PlanarModel& model, const vision::PlanarDetection& d,
+                     const vision::PinholeCamera& camera, rv1::Detection& out) {
+  absl::StatusOr<vision::PlanarObjectFrame> frame = vision::PlanarObjectFrame::Create(model);
+  if (!frame.ok()) return frame.status();
+  absl::StatusOr<vision::PlanarPose> pose = vision::EstimatePlanarPose(*frame, d, camera);
+  if (!pose.ok()) return absl::OkStatus();
+  PoseToProto(pose->camera_from_object.rotation(), pose->camera_from_object.translation(),
+              *out.mutable_pose());
+  return absl::OkStatus();
 }
 
 // The catalogue of `entries` for `descriptor`, its entry keys the object ids, from the cache or
@@ -129,9 +147,30 @@ class PlanarFamily final : public ModelFamily {
         return absl::InvalidArgumentError("planar.cad_points must be finite");
       }
     }
-    if (!planar.cad_model().data().empty() &&
-        planar.cad_model().format() == rv1::MESH_FORMAT_UNSPECIFIED) {
-      return absl::InvalidArgumentError("planar.cad_model.format is required with its data");
+    if (n2 == 4) {
+      vision::PlanarModel points;
+      for (const rv1::Point2& p : planar.image_points()) points.image_points.push_back({p.x(), p.y()});
+      for (const rv1::Point3& p : planar.cad_points()) {
+        points.cad_points.push_back({p.x(), p.y(), p.z()});
+      }
+      if (absl::Status s = vision::CheckPlanarCadPoints(points); !s.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("planar: ", std::string(s.message())));
+      }
+    }
+    if (!planar.cad_model().data().empty()) {
+      if (n2 != 4) {
+        return absl::InvalidArgumentError(
+            "planar.cad_model needs the 4 image_points and cad_points that tie the picture to it");
+      }
+      if (planar.cad_model().format() != rv1::MESH_FORMAT_CAO) {
+        return absl::InvalidArgumentError(
+            "planar.cad_model.format must be CAO (ViSP's format, the one edge tracking follows)");
+      }
+      absl::StatusOr<vision::CadModel> cad = vision::ParseCao(planar.cad_model().data());
+      if (!cad.ok()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("planar.cad_model: ", std::string(cad.status().message())));
+      }
     }
     if (!planar.has_image()) return absl::InvalidArgumentError("planar.image is required");
     return absl::OkStatus();
@@ -186,6 +225,13 @@ class PlanarFamily final : public ModelFamily {
     if (!gray.ok()) return gray.status();
     rv1::Timings& timings = *response.mutable_timings();
     timings.set_decode_ms(MsSince(start));
+    std::optional<vision::PinholeCamera> camera;
+    if (request.has_intrinsics()) {
+      absl::StatusOr<vision::PinholeCamera> c =
+          CameraFromProto(request.intrinsics(), "intrinsics", gray->cols, gray->rows);
+      if (!c.ok()) return c.status();
+      camera = *c;
+    }
     if (entries.empty()) return absl::OkStatus();
 
     absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
@@ -198,10 +244,14 @@ class PlanarFamily final : public ModelFamily {
     std::unordered_map<std::string_view, const store::CatalogueEntry*> by_id;
     for (const store::CatalogueEntry& e : entries) by_id.emplace(e.object.id, &e);
     for (const vision::PlanarDetection& d : result->detections) {
-      const std::string& id = (*catalogue)->entries().at(static_cast<size_t>(d.entry)).key;
+      const vision::PlanarCatalogueEntry& entry =
+          (*catalogue)->entries().at(static_cast<size_t>(d.entry));
       rv1::Detection& out = *response.add_detections();
-      SetObjectRef(*by_id.at(id), out);
+      SetObjectRef(*by_id.at(entry.key), out);
       DetectionToProto(d, out);
+      if (camera.has_value() && d.present) {
+        if (absl::Status s = SetPose(*entry.model, d, *camera, out); !s.ok()) return s;
+      }
     }
     timings.set_features_ms(result->timings.features_ms);
     timings.set_match_ms(result->timings.match_ms);
@@ -212,9 +262,58 @@ class PlanarFamily final : public ModelFamily {
   absl::Status EstimatePose(const FamilyCall& call, const store::CatalogueEntry& entry,
                             const rv1::EstimatePoseRequest& request, uint32_t max_instances,
                             rv1::EstimatePoseResponse& response) const override {
-    return absl::UnimplementedError(
-        "EstimatePose for planar objects is not built yet: the pose from the homography and the "
-        "intrinsics is missing; Recognize gives the homography and outline");
+    if (!request.has_image()) {
+      return absl::InvalidArgumentError("planar objects are posed in an image, not a 3D input");
+    }
+    if (!request.has_intrinsics()) {
+      return absl::InvalidArgumentError(
+          "intrinsics is required: a planar object's pose needs the camera's fx, fy, cx, cy");
+    }
+    const Clock::time_point start = Clock::now();
+    absl::StatusOr<cv::Mat> gray =
+        GrayFromProto(request.image(), "image", call.limits.max_image_pixels);
+    if (!gray.ok()) return gray.status();
+    absl::StatusOr<vision::PinholeCamera> camera =
+        CameraFromProto(request.intrinsics(), "intrinsics", gray->cols, gray->rows);
+    if (!camera.ok()) return camera.status();
+    rv1::Timings& timings = *response.mutable_timings();
+    timings.set_decode_ms(MsSince(start));
+
+    vision::PlanarOptions options;
+    options.max_instances = static_cast<int>(max_instances);
+    absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
+        Catalogue(call, {entry}, options.descriptor);
+    if (!catalogue.ok()) return catalogue.status();
+    if ((*catalogue)->entries().empty()) return absl::NotFoundError("deleted meanwhile");
+    const vision::PlanarModel& model = *(*catalogue)->entries().front().model;
+    absl::StatusOr<vision::PlanarRecognition> result =
+        vision::RecognizePlanar(**catalogue, *gray, options, call.stop);
+    if (!result.ok()) return result.status();
+    timings.set_features_ms(result->timings.features_ms);
+    timings.set_match_ms(result->timings.match_ms);
+    timings.set_verify_ms(result->timings.verify_ms);
+
+    for (const vision::PlanarDetection& d : result->detections) {
+      rv1::Detection& out = d.present ? *response.add_instances() : *response.mutable_detection();
+      SetObjectRef(entry, out);
+      DetectionToProto(d, out);
+      if (d.present) {
+        if (absl::Status s = SetPose(model, d, *camera, out); !s.ok()) return s;
+      }
+    }
+    if (response.instances_size() > 0) *response.mutable_detection() = response.instances(0);
+    if (!response.has_detection()) SetObjectRef(entry, *response.mutable_detection());
+    return absl::OkStatus();
+  }
+
+  absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
+      const FamilyCall& call, const store::CatalogueEntry& entry,
+      const rv1::TrackRequest& first) const override {
+    absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
+        Catalogue(call, {entry}, vision::PlanarOptions{}.descriptor);
+    if (!catalogue.ok()) return catalogue.status();
+    if ((*catalogue)->entries().empty()) return absl::NotFoundError("deleted meanwhile");
+    return MakePlanarFrameTracker(*std::move(catalogue), first, call.limits.max_image_pixels);
   }
 };
 

@@ -20,6 +20,7 @@
 #include "server/model_cache.h"
 #include "server/planar_family.h"
 #include "server/shape_family.h"
+#include "server/track_stream.h"
 
 namespace server {
 
@@ -82,6 +83,10 @@ absl::Status NamedNotFound(const absl::Status& status, absl::string_view what) {
 }
 
 std::string ObjectName(absl::string_view id) { return absl::StrCat("object \"", id, "\""); }
+
+std::string VersionName(const store::CatalogueEntry& entry) {
+  return absl::StrCat(ObjectName(entry.object.id), " version ", entry.model.version);
+}
 
 std::string SourceName(rv1::LearnObjectRequest::SourceCase source) {
   switch (source) {
@@ -238,10 +243,33 @@ grpc::Status RecognitionService::EstimatePose(grpc::ServerContext* context,
 grpc::Status RecognitionService::TrackStream(
     grpc::ServerContext* context,
     grpc::ServerReaderWriter<rv1::TrackResponse, rv1::TrackRequest>* stream) {
-  return Run(options_.log_rpcs, "TrackStream", [] {
-    return absl::UnimplementedError(
-        "TrackStream is not built yet: frame-to-frame pose and contour tracking is missing");
-  });
+  return Run(options_.log_rpcs, "TrackStream", [&] { return Track(context, *stream); });
+}
+
+absl::Status RecognitionService::Track(grpc::ServerContext* context, TrackServerStream& stream) {
+  rv1::TrackRequest first;
+  if (!stream.Read(&first)) return absl::OkStatus();  // closed before it began
+  if (first.object_id().empty()) {
+    return absl::InvalidArgumentError("object_id is required in the first message");
+  }
+  absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
+  if (!store.ok()) return store.status();
+  absl::StatusOr<FamilyEntry> found = Resolve(**store, first.object_id(), first.version());
+  if (!found.ok()) return found.status();
+
+  const CallStop stop(context);
+  absl::StatusOr<std::unique_ptr<FrameTracker>> tracker;
+  {
+    absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
+    if (!ticket.ok()) return ticket.status();
+    const FamilyCall call{**store, *cache_, options_.limits, stop};
+    tracker = found->family->StartTracking(call, found->entry, first);
+  }
+  if (!tracker.ok()) return NamedNotFound(tracker.status(), VersionName(found->entry));
+  const absl::Status status =
+      ServeTrackStream(*context, stream, std::move(first), **tracker, *gate_, stop);
+  if (absl::IsCancelled(status) && stop()) return stop.Status();
+  return status;
 }
 
 grpc::Status RecognitionService::ListObjects(grpc::ServerContext* context,
@@ -392,35 +420,42 @@ absl::Status RecognitionService::Pose(grpc::ServerContext* context,
   if (!max_instances.ok()) return max_instances.status();
   absl::StatusOr<std::shared_ptr<store::ModelStore>> store = Store();
   if (!store.ok()) return store.status();
-  const std::string what = ObjectName(request.object_id());
-  absl::StatusOr<store::ObjectRecord> object = (*store)->GetObject(request.object_id());
-  if (!object.ok()) return NamedNotFound(object.status(), what);
-  absl::StatusOr<std::vector<store::ModelRecord>> versions = (*store)->ListVersions(object->id);
-  if (!versions.ok()) return NamedNotFound(versions.status(), what);
-  const uint32_t version = request.version() == 0 ? object->latest_version : request.version();
-  auto model = std::find_if(versions->begin(), versions->end(),
-                            [&](const store::ModelRecord& m) { return m.version == version; });
-  if (model == versions->end()) {
-    return absl::NotFoundError(absl::StrCat(what, " version ", version, " not found"));
-  }
-  const store::CatalogueEntry entry{*object, *model};
-  const ModelFamily* family = FamilyOfKind(object->kind);
-  if (family == nullptr) {
-    return absl::UnimplementedError(absl::StrCat(what, " is of kind ", object->kind,
-                                                 ", which this server cannot estimate poses of"));
-  }
-  if (absl::Status s = CheckMethod(*family, entry); !s.ok()) return s;
+  absl::StatusOr<FamilyEntry> found = Resolve(**store, request.object_id(), request.version());
+  if (!found.ok()) return found.status();
 
   const CallStop stop(context);
   absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
   const FamilyCall call{**store, *cache_, options_.limits, stop};
-  const absl::Status status = family->EstimatePose(call, entry, request, *max_instances, response);
+  const absl::Status status =
+      found->family->EstimatePose(call, found->entry, request, *max_instances, response);
   if (absl::IsCancelled(status)) return stop.Status();
-  if (!status.ok()) return NamedNotFound(status, absl::StrCat(what, " version ", version));
+  if (!status.ok()) return NamedNotFound(status, VersionName(found->entry));
   response.mutable_timings()->set_total_ms(MsSince(start));
   return absl::OkStatus();
+}
+
+absl::StatusOr<RecognitionService::FamilyEntry> RecognitionService::Resolve(
+    store::ModelStore& store, const std::string& object_id, uint32_t requested_version) const {
+  const std::string what = ObjectName(object_id);
+  absl::StatusOr<store::ObjectRecord> object = store.GetObject(object_id);
+  if (!object.ok()) return NamedNotFound(object.status(), what);
+  absl::StatusOr<std::vector<store::ModelRecord>> versions = store.ListVersions(object->id);
+  if (!versions.ok()) return NamedNotFound(versions.status(), what);
+  const uint32_t version = requested_version == 0 ? object->latest_version : requested_version;
+  auto model = std::find_if(versions->begin(), versions->end(),
+                            [&](const store::ModelRecord& m) { return m.version == version; });
+  if (model == versions->end()) {
+    return absl::NotFoundError(absl::StrCat(what, " version ", version, " not found"));
+  }
+  FamilyEntry found{store::CatalogueEntry{*object, *model}, FamilyOfKind(object->kind)};
+  if (found.family == nullptr) {
+    return absl::UnimplementedError(
+        absl::StrCat(what, " is of kind ", object->kind, ", which this server does not serve"));
+  }
+  if (absl::Status s = CheckMethod(*found.family, found.entry); !s.ok()) return s;
+  return found;
 }
 
 absl::Status RecognitionService::List(const rv1::ListObjectsRequest& request,

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -72,6 +73,16 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
 
  private:
   absl::StatusOr<std::shared_ptr<store::ModelStore>> Store() const;
+
+  struct FamilyEntry {
+    store::CatalogueEntry entry;
+    const ModelFamily* family;
+  };
+  // Version `requested_version` (0: the latest) of object `object_id` and the family that serves
+  // it. NOT_FOUND naming what is missing; UNIMPLEMENTED for a kind no family serves;
+  // FAILED_PRECONDITION for a model stored with another method.
+  absl::StatusOr<FamilyEntry> Resolve(store::ModelStore& store, const std::string& object_id,
+                                      uint32_t requested_version) const;
   // The family of objects of `kind`, or nullptr.
   const ModelFamily* FamilyOfKind(std::string_view kind) const;
 
@@ -84,6 +95,10 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
   absl::Status Pose(grpc::ServerContext* context,
                     const recognition::v1::EstimatePoseRequest& request,
                     recognition::v1::EstimatePoseResponse& response);
+  absl::Status Track(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<recognition::v1::TrackResponse, recognition::v1::TrackRequest>&
+          stream);
   absl::Status List(const recognition::v1::ListObjectsRequest& request,
                     recognition::v1::ListObjectsResponse& response);
   absl::Status Get(const recognition::v1::GetObjectRequest& request,

@@ -144,13 +144,6 @@ absl::StatusOr<vision::OrientedCloud> DecodeScene(const Request& request, const 
   return scene;
 }
 
-void PoseToProto(const vision::RigidPose& pose, rv1::Pose& out) {
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.add_rotation(pose.rotation(r, c));
-  }
-  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation(i));
-}
-
 // The model's sampled points and normals placed by `pose`, packed as on the wire.
 void PlacedPointsToProto(const vision::PpfModel& model, const vision::RigidPose& pose,
                          rv1::PointCloud& out) {
@@ -177,7 +170,7 @@ void DetectionToProto(const vision::ShapeDetection& d, const store::CatalogueEnt
   out.set_score(d.score);
   out.set_present(d.present);
   out.set_instance(d.present ? static_cast<uint32_t>(d.instance) : 0);
-  PoseToProto(d.pose, *out.mutable_pose());
+  PoseToProto(d.pose.rotation, d.pose.translation, *out.mutable_pose());
   out.set_inliers(static_cast<uint32_t>(std::max(0, d.supported_points)));
   out.set_matches(static_cast<uint32_t>(std::max(0, d.visible_points)));
 }
@@ -380,6 +373,14 @@ class ShapeFamily final : public ModelFamily {
       *response.mutable_detection()->mutable_model_points() = response.instances(0).model_points();
     }
     return absl::OkStatus();
+  }
+
+  absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
+      const FamilyCall& call, const store::CatalogueEntry& entry,
+      const rv1::TrackRequest& first) const override {
+    return absl::UnimplementedError(
+        "tracking shape objects is not built yet: TrackStream follows planar objects learned "
+        "with a CAD model");
   }
 };
 

@@ -1,18 +1,33 @@
 # Algorithms: pure C++ on OpenCV, PCL and Eigen. No gRPC, no SQL, no proto. One folder per model
-# family (planar/, shape/), shared pieces in io/ (image decoding, the model codec) and geometry/.
+# family (planar/, shape/, tracking/), shared pieces in io/ (image decoding, camera files, the model
+# codec) and geometry/ (homography, Lie groups, the camera).
 add_library(recognition_vision STATIC
   io/image_io.cc
   io/image_header.cc
+  io/camera_file.cc
   geometry/homography.cc
+  geometry/se3.cc
+  geometry/pinhole_camera.cc
   planar/zernike.cc
   planar/scale_space.cc
   planar/planar_model.cc
   planar/view_simulation.cc
-  planar/planar_recognizer.cc)
+  planar/planar_recognizer.cc
+  planar/planar_pose.cc)
 target_include_directories(recognition_vision PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(recognition_vision
-  PUBLIC opencv_core absl::status absl::statusor
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d Eigen3::Eigen)
+  PUBLIC opencv_core Eigen3::Eigen absl::status absl::statusor
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d)
+
+# Edge tracking of CAD models (Drummond and Cipolla, Kim and Kweon section V).
+add_library(recognition_vision_tracking STATIC
+  tracking/cad_model.cc
+  tracking/edge_tracker.cc
+  tracking/track_session.cc)
+target_include_directories(recognition_vision_tracking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(recognition_vision_tracking
+  PUBLIC recognition_vision opencv_core Eigen3::Eigen absl::status absl::statusor
+  PRIVATE opencv_imgproc absl::strings)
 
 # Shape (3D) models: PCL stays private so its headers and VTK never reach the library's users.
 add_library(recognition_vision_shape STATIC

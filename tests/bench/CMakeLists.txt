@@ -1,1 +1,3 @@
 recog_add_test(ppf_scenes_test ppf_scenes_test.cc LIBS recog_bench_ppf)
+recog_add_test(track_scenes_test track_scenes_test.cc LIBS recog_bench_track opencv_imgproc)
+recog_add_test(track_dataset_test track_dataset_test.cc LIBS recog_bench_track)

@@ -98,7 +98,10 @@ TEST_F(RecogCliTest, BadUsageExitsTwo) {
         "recognize --cloud s.ply x.png", "recognize --cloud s.ply --pipeline paper",
         "recognize --cloud s.ply --annotate out.png", "recognize --units mm x.png", "pose",
         "pose --object-id 1", "pose --cloud s.ply", "pose --object-id 1 --cloud s.ply --version 0",
-        "pose --object-id 1 --cloud s.ply --max-instances 0"}) {
+        "pose --object-id 1 --cloud s.ply --max-instances 0", "pose --object-id 1 x.png",
+        "pose --object-id 1 --cloud s.ply --intrinsics k.xml",
+        "pose --object-id 1 --intrinsics k.xml --annotate out.ply x.png",
+        "pose --object-id 1 --intrinsics k.xml --units mm x.png"}) {
     const Outcome run = Recog(Server() + " " + args);
     EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
     EXPECT_FALSE(run.err.empty()) << args;

@@ -7,8 +7,10 @@ target_link_libraries(recognition_test_server
 
 recog_add_test(server_admission_gate_test admission_gate_test.cc LIBS recognition_service)
 recog_add_test(server_service_test service_test.cc
-  LIBS recognition_test_server recognition_health_proto)
+  LIBS recognition_test_server recognition_health_proto opencv_imgproc opencv_calib3d)
 recog_add_test(server_end_to_end_test end_to_end_test.cc
   LIBS recognition_test_server opencv_imgproc opencv_imgcodecs)
 recog_add_test(server_shape_family_test shape_family_test.cc
   LIBS recognition_test_server recognition_vision_shape Eigen3::Eigen)
+recog_add_test(server_track_stream_test track_stream_test.cc
+  LIBS recognition_test_server opencv_imgproc opencv_imgcodecs)

@@ -1,4 +1,5 @@
 // recognition.v1.Recognition through a real server on a loopback port over a temp SQLite store.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -9,6 +10,8 @@
 #include <vector>
 
 #include <grpcpp/client_context.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <gtest/gtest.h>
 
 #include "health.grpc.pb.h"
@@ -175,6 +178,28 @@ struct BadLearn {
   rv1::LearnObjectRequest request;
 };
 
+// The teabox of ../shared/data/tracking (ViSP's tutorial model): 0.165 x 0.068 x 0.08 m.
+constexpr char kTeaboxCao[] =
+    "V1\n8\n0 0 0\n0 0 -0.08\n0.165 0 -0.08\n0.165 0 0\n0.165 0.068 0\n0.165 0.068 -0.08\n"
+    "0 0.068 -0.08\n0 0.068 0\n0\n0\n6\n4 0 1 2 3\n4 1 6 5 2\n4 4 5 6 7\n4 0 3 4 7\n"
+    "4 5 4 3 2\n4 0 7 6 1\n0\n0\n";
+
+// Ties a 256x256 picture to the teabox's face y = 0 (its .cao's vertices 0, 3, 2, 1 at the
+// picture's top-left, top-right, bottom-right and bottom-left corners).
+void AddTeaboxFace(rv1::PlanarSource& planar) {
+  const double image[4][2] = {{0, 0}, {256, 0}, {256, 256}, {0, 256}};
+  const double cad[4][3] = {{0, 0, 0}, {0.165, 0, 0}, {0.165, 0, -0.08}, {0, 0, -0.08}};
+  for (int i = 0; i < 4; ++i) {
+    rv1::Point2& p = *planar.add_image_points();
+    p.set_x(image[i][0]);
+    p.set_y(image[i][1]);
+    rv1::Point3& q = *planar.add_cad_points();
+    q.set_x(cad[i][0]);
+    q.set_y(cad[i][1]);
+    q.set_z(cad[i][2]);
+  }
+}
+
 TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
   const std::string png = EncodePng(TexturedImage(256, 256, 8));
   std::vector<BadLearn> cases;
@@ -227,6 +252,32 @@ TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
   add("non-finite image point", [](auto& r) {
     for (int i = 0; i < 4; ++i) r.mutable_planar()->add_image_points()->set_x(i == 2 ? NAN : i);
     for (int i = 0; i < 4; ++i) r.mutable_planar()->add_cad_points();
+  });
+  add("CAD points of a box's corners, not of one face", [](auto& r) {
+    const double cad[4][3] = {{0, 0, 0}, {0.165, 0, 0}, {0.165, 0, -0.08}, {0.165, 0.068, -0.08}};
+    for (int i = 0; i < 4; ++i) {
+      rv1::Point2& p = *r.mutable_planar()->add_image_points();
+      p.set_x(i == 1 || i == 2 ? 255 : 0);
+      p.set_y(i >= 2 ? 255 : 0);
+      rv1::Point3& q = *r.mutable_planar()->add_cad_points();
+      q.set_x(cad[i][0]);
+      q.set_y(cad[i][1]);
+      q.set_z(cad[i][2]);
+    }
+  });
+  add("CAD model without its correspondences", [](auto& r) {
+    r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+    r.mutable_planar()->mutable_cad_model()->set_data(kTeaboxCao);
+  });
+  add("CAD model not in CAO", [](auto& r) {
+    AddTeaboxFace(*r.mutable_planar());
+    r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_PLY);
+    r.mutable_planar()->mutable_cad_model()->set_data("ply\nformat ascii 1.0\nend_header\n");
+  });
+  add("CAD model a truncated CAO", [](auto& r) {
+    AddTeaboxFace(*r.mutable_planar());
+    r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+    r.mutable_planar()->mutable_cad_model()->set_data("V1\n8\n0 0 0\n");
   });
   add("no source", [](auto& r) { r.clear_planar(); });
 
@@ -361,7 +412,7 @@ TEST_F(ServiceTest, MessagesAboveMaxMessageBytesAreResourceExhausted) {
   EXPECT_EQ(Recognize(request, &response).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
 }
 
-// --- EstimatePose, TrackStream
+// --- EstimatePose (TrackStream: track_stream_test.cc)
 // ---------------------------------------------------------------------
 
 TEST_F(ServiceTest, EstimatePoseChecksItsRequest) {
@@ -382,25 +433,123 @@ TEST_F(ServiceTest, EstimatePoseChecksItsRequest) {
   request.set_version(0);
   request.set_object_id("31337");
   EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::NOT_FOUND);
-  // The planar pose (from the homography and intrinsics) is not built yet, and says so.
+  // A planar object's pose needs the camera.
   request.set_object_id(ref.id());
-  const grpc::Status planar = pose_code(request);
-  EXPECT_EQ(planar.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_NE(planar.error_message().find("planar"), std::string::npos);
+  grpc::Status planar = pose_code(request);
+  EXPECT_EQ(planar.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(planar.error_message().find("intrinsics"), std::string::npos) << planar.error_message();
+  request.mutable_intrinsics()->set_fx(0);
+  request.mutable_intrinsics()->set_fy(500);
+  planar = pose_code(request);
+  EXPECT_EQ(planar.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(planar.error_message().find("intrinsics"), std::string::npos) << planar.error_message();
+  request.mutable_intrinsics()->set_fx(500);
+  request.mutable_intrinsics()->add_distortion(0.1);  // 1 coefficient: neither 4 nor 5
+  EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  request.mutable_intrinsics()->clear_distortion();
+  request.mutable_cloud()->set_xyz(std::string(12, '\0'));
+  EXPECT_EQ(pose_code(request).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
-TEST_F(ServiceTest, TrackStreamIsUnimplemented) {
+// A 256x256 picture 0.2 m wide, seen by a 700 px camera at `pose` in a 480x360 scene.
+struct PosedScene {
+  cv::Mat model;
+  cv::Mat scene;
+  cv::Matx33d rotation;
+  cv::Vec3d translation;
+};
+
+PosedScene PlanarSceneAt(const cv::Vec3d& rvec, const cv::Vec3d& tvec, uint64_t seed) {
+  PosedScene out;
+  out.model = TexturedImage(256, 256, seed);
+  cv::Rodrigues(rvec, out.rotation);
+  out.translation = tvec;
+  // Model pixel -> object point (the image's centre is the origin, metres) -> camera -> pixel.
+  const double s = 0.2 / 256;
+  const cv::Matx33d to_object(s, 0, -128 * s, 0, s, -128 * s, 0, 0, 1);
+  const cv::Matx33d k(700, 0, 240, 0, 700, 180, 0, 0, 1);
+  const cv::Matx33d plane(out.rotation(0, 0), out.rotation(0, 1), tvec[0], out.rotation(1, 0),
+                          out.rotation(1, 1), tvec[1], out.rotation(2, 0), out.rotation(2, 1),
+                          tvec[2]);
+  const cv::Matx33d h = k * plane * to_object;
+  out.scene = testing_server::NoiseImage(480, 360, seed + 1);
+  cv::GaussianBlur(out.scene, out.scene, cv::Size(), 2);
+  cv::Mat warped, mask;
+  cv::warpPerspective(out.model, warped, cv::Mat(h), out.scene.size());
+  cv::warpPerspective(cv::Mat(out.model.size(), CV_8UC1, cv::Scalar(255)), mask, cv::Mat(h),
+                      out.scene.size(), cv::INTER_NEAREST);
+  warped.copyTo(out.scene, mask);
+  return out;
+}
+
+rv1::CameraIntrinsics Camera700() {
+  rv1::CameraIntrinsics k;
+  k.set_fx(700);
+  k.set_fy(700);
+  k.set_cx(240);
+  k.set_cy(180);
+  return k;
+}
+
+void ExpectPose(const rv1::Pose& pose, const PosedScene& truth, double max_deg, double max_m) {
+  ASSERT_EQ(pose.rotation_size(), 9);
+  ASSERT_EQ(pose.translation_size(), 3);
+  cv::Matx33d r;
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
+  const cv::Matx33d d = r.t() * truth.rotation;
+  const double angle =
+      std::acos(std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+  EXPECT_LT(angle, max_deg);
+  const cv::Vec3d t(pose.translation(0), pose.translation(1), pose.translation(2));
+  EXPECT_LT(cv::norm(t - truth.translation), max_m);
+}
+
+TEST_F(ServiceTest, EstimatePoseOfAPlanarObjectFromItsHomography) {
+  const PosedScene truth = PlanarSceneAt({0.5, -0.3, 0.2}, {0.03, -0.02, 0.55}, 70);
+  rv1::LearnObjectResponse learned;
+  ASSERT_TRUE(Learn(PlanarLearnRequest("poster", EncodePng(truth.model)), &learned).ok());
+
+  rv1::EstimatePoseRequest request;
+  request.set_object_id(learned.object().id());
+  request.mutable_image()->mutable_encoded()->set_data(EncodePng(truth.scene));
+  *request.mutable_intrinsics() = Camera700();
   grpc::ClientContext context;
-  auto stream = stub_->TrackStream(&context);
-  rv1::TrackRequest request;
-  request.set_object_id("1");
-  stream->Write(request);  // may fail once the server has answered; the status says why
-  stream->WritesDone();
-  rv1::TrackResponse response;
-  EXPECT_FALSE(stream->Read(&response));
-  grpc::Status status = stream->Finish();
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_NE(status.error_message().find("TrackStream"), std::string::npos);
+  rv1::EstimatePoseResponse response;
+  grpc::Status status = stub_->EstimatePose(&context, request, &response);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_TRUE(response.detection().present());
+  ASSERT_EQ(response.instances_size(), 1);
+  EXPECT_EQ(response.detection().object().id(), learned.object().id());
+  ExpectPose(response.detection().pose(), truth, 0.5, 0.003);
+
+  // Recognize gives the same pose when it is told the camera, and none when it is not.
+  rv1::RecognizeRequest recognize = RecognizeRequestFor(EncodePng(truth.scene));
+  rv1::RecognizeResponse found;
+  ASSERT_TRUE(Recognize(recognize, &found).ok());
+  ASSERT_TRUE(found.detections(0).present());
+  EXPECT_FALSE(found.detections(0).has_pose());
+  *recognize.mutable_intrinsics() = Camera700();
+  ASSERT_TRUE(Recognize(recognize, &found).ok());
+  ASSERT_TRUE(found.detections(0).present());
+  ExpectPose(found.detections(0).pose(), truth, 0.5, 0.003);
+  recognize.mutable_intrinsics()->set_cy(std::nan(""));
+  EXPECT_EQ(Recognize(recognize, &found).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(ServiceTest, EstimatePoseSaysAbsentWithoutPose) {
+  const rv1::ObjectRef ref = LearnTextured("poster", 71);
+  rv1::EstimatePoseRequest request;
+  request.set_object_id(ref.id());
+  request.mutable_image()->mutable_encoded()->set_data(
+      EncodePng(TexturedImage(320, 240, 72)));
+  *request.mutable_intrinsics() = Camera700();
+  grpc::ClientContext context;
+  rv1::EstimatePoseResponse response;
+  ASSERT_TRUE(stub_->EstimatePose(&context, request, &response).ok());
+  EXPECT_FALSE(response.detection().present());
+  EXPECT_FALSE(response.detection().has_pose());
+  EXPECT_EQ(response.detection().object().id(), ref.id());
+  EXPECT_EQ(response.instances_size(), 0);
 }
 
 // --- ListObjects, GetObject, DeleteObject

@@ -1,11 +1,17 @@
 recog_add_test(image_io_test io/image_io_test.cc LIBS recognition_vision opencv_imgcodecs)
 recog_add_test(image_header_test io/image_header_test.cc LIBS recognition_vision opencv_imgcodecs)
+recog_add_test(camera_file_test io/camera_file_test.cc LIBS recognition_vision)
 recog_add_test(homography_test geometry/homography_test.cc LIBS recognition_vision)
+recog_add_test(se3_test geometry/se3_test.cc LIBS recognition_vision)
+recog_add_test(pinhole_camera_test geometry/pinhole_camera_test.cc
+  LIBS recognition_vision opencv_calib3d)
 recog_add_test(zernike_test planar/zernike_test.cc LIBS recognition_vision opencv_imgproc)
 recog_add_test(scale_space_test planar/scale_space_test.cc LIBS recognition_vision opencv_imgcodecs)
 recog_add_test(planar_model_test planar/planar_model_test.cc LIBS recognition_vision)
 recog_add_test(planar_recognizer_test planar/planar_recognizer_test.cc
   LIBS recognition_vision opencv_imgproc opencv_imgcodecs opencv_calib3d)
+recog_add_test(planar_pose_test planar/planar_pose_test.cc
+  LIBS recognition_vision opencv_imgproc)
 recog_add_test(view_simulation_test planar/view_simulation_test.cc
   LIBS recognition_vision opencv_imgproc)
 recog_add_test(shape_input_test shape/shape_input_test.cc LIBS recognition_vision_shape)
@@ -14,3 +20,6 @@ recog_add_test(ppf_model_test shape/ppf_model_test.cc LIBS recognition_vision_sh
 recog_add_test(ppf_matcher_test shape/ppf_matcher_test.cc
   LIBS recognition_vision_shape ${PCL_LIBRARIES})
 target_include_directories(ppf_matcher_test PRIVATE ${PCL_INCLUDE_DIRS})
+recog_add_test(cad_model_test tracking/cad_model_test.cc LIBS recognition_vision_tracking)
+recog_add_test(edge_tracker_test tracking/edge_tracker_test.cc
+  LIBS recognition_vision_tracking opencv_imgproc opencv_imgcodecs)

@@ -507,7 +507,6 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
         best_rejected.instance = 0;
         break;
       }
-      present.push_back(d);
       ++instances;
       // The next instance may only use matches this one does not explain.
       std::vector<Correspondence> rest;
@@ -515,11 +514,14 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       for (int i = 0; i < n; ++i) {
         if (fit->inlier_mask[i]) {
           explained.push_back(remaining[i].scene);
+          d.inlier_model.push_back(model_points[i]);
+          d.inlier_scene.push_back(scene_points[i]);
         } else {
           rest.push_back(remaining[i]);
         }
       }
       std::sort(explained.begin(), explained.end());
+      present.push_back(std::move(d));
       present_inliers.push_back(std::move(explained));
       remaining = std::move(rest);
     }

@@ -98,6 +98,9 @@ struct PlanarDetection {
   std::array<Point2d, 4> outline{};     // model corners in the scene, clockwise from top-left
   int inliers = 0;
   int matches = 0;
+  // The homography's inlier correspondences, model pixels and scene pixels (present detections).
+  std::vector<Point2d> inlier_model;
+  std::vector<Point2d> inlier_scene;
 };
 
 struct PlanarTimings {

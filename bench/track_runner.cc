@@ -1,0 +1,594 @@
+#include "bench/track_runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <utility>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <grpcpp/client_context.h>
+#include <grpcpp/create_channel.h>
+#include <grpcpp/security/credentials.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "bench/json_writer.h"
+#include "bench/track_dataset.h"
+#include "bench/track_rapid.h"
+#include "bench/track_scenes.h"
+#include "recognition/v1/recognition.grpc.pb.h"
+#include "server/server.h"
+#include "store/sqlite_model_store.h"
+#include "vision/planar/planar_pose.h"
+#include "vision/planar/planar_recognizer.h"
+#include "vision/tracking/edge_tracker.h"
+#include "vision/tracking/track_session.h"
+
+namespace bench {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// One sequence as every pipeline sees it.
+struct Sequence {
+  std::string name;
+  std::vector<cv::Mat> frames;  // CV_8UC1
+  std::vector<vision::SE3> gt;
+  std::optional<vision::PinholeCamera> camera;
+  vision::CadModel model;
+  // The face the recogniser learns: its picture, its corners in the picture, their CAD points.
+  cv::Mat face;
+  std::array<vision::Point2d, 4> face_pixels;
+  std::array<Eigen::Vector3d, 4> face_points;
+  std::vector<bool> visible;  // empty: always
+  std::string cao_path;       // datasets: the model file, for learning through the service
+};
+
+// The planar model and catalogue of a sequence's face, and the detector the session uses.
+struct FaceDetector {
+  std::shared_ptr<const vision::PlanarCatalogue> catalogue;
+  std::optional<vision::PlanarObjectFrame> frame;
+
+  vision::PoseDetector Detector(const vision::PinholeCamera& camera) const {
+    return [this, camera](const cv::Mat& gray, const vision::StopRequested& stop)
+               -> absl::StatusOr<std::optional<vision::SE3>> {
+      absl::StatusOr<std::optional<vision::PlanarPose>> found =
+          vision::FindPlanarPose(*catalogue, 0, *frame, camera, gray, stop);
+      if (!found.ok()) return found.status();
+      if (!found->has_value()) return std::nullopt;
+      return (*found)->camera_from_object;
+    };
+  }
+};
+
+absl::StatusOr<FaceDetector> LearnFace(const Sequence& s) {
+  absl::StatusOr<vision::PlanarModel> model =
+      vision::LearnPlanarModel(s.face, (s.face_points[1] - s.face_points[0]).norm());
+  if (!model.ok()) return model.status();
+  for (int i = 0; i < 4; ++i) {
+    model->image_points.push_back(s.face_pixels[i]);
+    const Eigen::Vector3d& p = s.face_points[i];
+    model->cad_points.push_back({p.x(), p.y(), p.z()});
+  }
+  FaceDetector out;
+  absl::StatusOr<vision::PlanarObjectFrame> frame = vision::PlanarObjectFrame::Create(*model);
+  if (!frame.ok()) return frame.status();
+  out.frame = *frame;
+  absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
+      vision::PlanarCatalogue::Build(
+          {{"face", std::make_shared<const vision::PlanarModel>(*std::move(model))}},
+          vision::DescriptorKind::kPhase);
+  if (!catalogue.ok()) return catalogue.status();
+  out.catalogue = *catalogue;
+  return out;
+}
+
+// The face of `model` seen in the first frame with the most interest points, rectified from it by
+// the ground truth at the frame's own resolution along the face's least foreshortened edge: the
+// "learn one textured face from frame 1" of issue 7.
+absl::Status RectifyFace(Sequence& s) {
+  const vision::PinholeCamera& camera = *s.camera;
+  size_t best_corners = 0;
+  for (const std::vector<int>& face : s.model.faces) {
+    if (face.size() != 4) continue;
+    std::array<Eigen::Vector3d, 4> points;
+    std::vector<cv::Point2f> to;
+    for (int i = 0; i < 4; ++i) {
+      points[i] = s.model.points[face[i]];
+      const Eigen::Vector3d p = s.gt[0] * points[i];
+      if (p.z() <= 0) break;
+      const Eigen::Vector2d uv = camera.Project(p);
+      to.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()));
+    }
+    // Seen from outside only: the outward normal (right-hand rule) turns the image order
+    // counter-clockwise, a negative signed area with image y pointing down.
+    if (to.size() != 4 || cv::contourArea(to, true) >= 0) continue;
+    double px_per_m = 0;
+    for (int i = 0; i < 4; ++i) {
+      px_per_m = std::max(px_per_m, cv::norm(to[(i + 1) % 4] - to[i]) /
+                                        (points[(i + 1) % 4] - points[i]).norm());
+    }
+    const int w = static_cast<int>(std::lround((points[1] - points[0]).norm() * px_per_m));
+    const int h = static_cast<int>(std::lround((points[3] - points[0]).norm() * px_per_m));
+    const std::vector<cv::Point2f> from = {{0, 0}, {float(w), 0}, {float(w), float(h)}, {0, float(h)}};
+    cv::Mat rectified;
+    cv::warpPerspective(s.frames[0], rectified, cv::getPerspectiveTransform(from, to),
+                        cv::Size(w, h), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP);
+    const size_t corners =
+        vision::DetectPlanarKeypoints(rectified, vision::PlanarOptions{}.max_model_features).size();
+    if (corners <= best_corners) continue;
+    best_corners = corners;
+    s.face = rectified;
+    s.face_points = points;
+    s.face_pixels = {vision::Point2d{0, 0}, vision::Point2d{double(w), 0},
+                     vision::Point2d{double(w), double(h)}, vision::Point2d{0, double(h)}};
+  }
+  if (best_corners == 0) {
+    return absl::FailedPreconditionError("no textured quad face in view in frame 1");
+  }
+
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Sequence> FromDataset(const std::string& dir, double principal_point_offset_px) {
+  absl::StatusOr<TrackDataset> data = LoadTrackDataset(dir);
+  if (!data.ok()) return data.status();
+  if (data->gt_poses.size() != data->frame_paths.size()) {
+    return absl::FailedPreconditionError(absl::StrCat(dir, ": the bench needs ground truth"));
+  }
+  Sequence s;
+  s.name = std::filesystem::path(dir).filename().string();
+  const vision::CameraFile& k = data->camera_file;
+  absl::StatusOr<vision::PinholeCamera> camera = vision::PinholeCamera::Create(
+      k.fx, k.fy, k.cx + principal_point_offset_px, k.cy + principal_point_offset_px,
+      k.distortion, k.width, k.height);
+  if (!camera.ok()) return camera.status();
+  s.camera = *camera;
+  for (const std::string& path : data->frame_paths) {
+    cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (gray.empty()) return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
+    s.frames.push_back(gray);
+  }
+  s.gt = data->gt_poses;
+  s.model = data->model;
+  s.cao_path = data->model_path;
+  if (absl::Status st = RectifyFace(s); !st.ok()) return st;
+  return s;
+}
+
+absl::StatusOr<Sequence> Rendered(TrackCondition condition, int seed, bool quick) {
+  TrackSceneOptions options;
+  options.condition = condition;
+  options.seed = seed;
+  if (quick) options.frames = 40;
+  absl::StatusOr<TrackSequence> r = RenderTrackSequence(options);
+  if (!r.ok()) return r.status();
+  Sequence s;
+  s.name = r->name;
+  s.frames = std::move(r->frames);
+  s.gt = std::move(r->gt_poses);
+  s.camera = r->camera;
+  s.model = std::move(r->model);
+  s.face = r->face_image;
+  const double w = s.face.cols, h = s.face.rows;
+  // face_corners sit at the outer edges of the picture's corner pixels.
+  s.face_pixels = {vision::Point2d{-0.5, -0.5}, vision::Point2d{w - 0.5, -0.5},
+                   vision::Point2d{w - 0.5, h - 0.5}, vision::Point2d{-0.5, h - 0.5}};
+  for (int i = 0; i < 4; ++i) s.face_points[i] = r->face_corners[i];
+  s.visible = std::move(r->object_visible);
+  return s;
+}
+
+double CornerError(const Sequence& s, const vision::SE3& estimate, const vision::SE3& truth) {
+  double sum = 0;
+  for (const Eigen::Vector3d& p : s.model.points) {
+    sum += (s.camera->Project(estimate * p) - s.camera->Project(truth * p)).norm();
+  }
+  return sum / static_cast<double>(s.model.points.size());
+}
+
+void AddFrame(const Sequence& s, int i, const std::optional<vision::SE3>& estimate,
+              TrackFigures& f) {
+  ++f.frames;
+  if (!estimate.has_value()) {
+    f.corner_error_px.push_back(std::numeric_limits<double>::infinity());
+    return;
+  }
+  ++f.tracked;
+  const double r = vision::RotationDistanceDeg(estimate->rotation(), s.gt[i].rotation());
+  const double t = (estimate->translation() - s.gt[i].translation()).norm() * 1000;
+  const double c = CornerError(s, *estimate, s.gt[i]);
+  f.rotation_error_deg_mean += r;
+  f.translation_error_mm_mean += t;
+  f.corner_error_px_mean += c;
+  f.rotation_error_deg_max = std::max(f.rotation_error_deg_max, r);
+  f.translation_error_mm_max = std::max(f.translation_error_mm_max, t);
+  f.corner_error_px_max = std::max(f.corner_error_px_max, c);
+  f.corner_error_px.push_back(c);
+}
+
+void Finish(TrackFigures& f, double ms_sum, int timed) {
+  if (f.tracked > 0) {
+    f.rotation_error_deg_mean /= f.tracked;
+    f.translation_error_mm_mean /= f.tracked;
+    f.corner_error_px_mean /= f.tracked;
+  }
+  f.ms_per_frame = timed > 0 ? ms_sum / timed : 0;
+}
+
+// Our session over the sequence: from `initial`, or from the recogniser's pose when nullopt.
+TrackFigures RunOurs(const Sequence& s, const FaceDetector& detector,
+                     std::optional<vision::SE3> initial, TrackSequenceResult& result,
+                     bool record_recovery) {
+  vision::TrackSession session(vision::EdgeTracker(s.model, *s.camera),
+                               detector.Detector(*s.camera), initial);
+  TrackFigures f;
+  double ms = 0;
+  int timed = 0;
+  for (size_t i = 0; i < s.frames.size(); ++i) {
+    const Clock::time_point start = Clock::now();
+    absl::StatusOr<vision::TrackStep> step = session.Step(s.frames[i]);
+    const double elapsed = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    const bool tracked = step.ok() && step->state == vision::TrackState::kTracking;
+    if (step.ok() && step->detected) {
+      ++f.detections;
+    } else {
+      ms += elapsed;
+      ++timed;
+    }
+    AddFrame(s, static_cast<int>(i), tracked ? std::optional(step->pose) : std::nullopt, f);
+    if (record_recovery && !s.visible.empty() && !s.visible[i] && tracked) {
+      ++result.tracking_while_hidden;
+    }
+  }
+  Finish(f, ms, timed);
+  if (record_recovery && !s.visible.empty()) {
+    const auto last_hidden = std::find(s.visible.rbegin(), s.visible.rend(), false);
+    if (last_hidden != s.visible.rend()) {
+      const size_t back = static_cast<size_t>(s.visible.rend() - last_hidden);  // first visible
+      for (size_t i = back; i < f.corner_error_px.size(); ++i) {
+        if (f.corner_error_px[i] < 2) {
+          result.recovery_frames = static_cast<int>(i - back);
+          break;
+        }
+      }
+    }
+  }
+  return f;
+}
+
+// rapid from the first frame's ground truth, each frame from the last pose, as its sample runs.
+TrackFigures RunRapid(const Sequence& s) {
+  TrackFigures f;
+  absl::StatusOr<RapidTracker> rapid = RapidTracker::Create(s.model, *s.camera, RapidKind::kRapid);
+  vision::SE3 pose = s.gt[0];
+  double ms = 0;
+  for (size_t i = 0; i < s.frames.size(); ++i) {
+    std::optional<vision::SE3> estimate;
+    if (rapid.ok()) {
+      const Clock::time_point start = Clock::now();
+      absl::StatusOr<vision::SE3> tracked = rapid->Track(s.frames[i], pose);
+      ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+      if (tracked.ok()) {
+        pose = *tracked;
+        estimate = pose;
+      }
+    }
+    AddFrame(s, static_cast<int>(i), estimate, f);
+  }
+  Finish(f, ms, static_cast<int>(s.frames.size()));
+  return f;
+}
+
+absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream& progress) {
+  absl::StatusOr<FaceDetector> detector = LearnFace(s);
+  if (!detector.ok()) return detector.status();
+  TrackSequenceResult result;
+  result.name = s.name;
+  result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0], result, true);
+  TrackSequenceResult ignored;
+  result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt, ignored, false);
+  result.pipelines["rapid"] = RunRapid(s);
+  progress << absl::StrFormat("%-28s %-22s %7s %9s %9s %9s %9s %8s\n", s.name, "pipeline",
+                              "tracked", "rot deg", "trans mm", "px mean", "px max", "ms/frame");
+  for (const auto& [name, f] : result.pipelines) {
+    progress << absl::StrFormat("%-28s %-22s %3d/%-3d %9.3f %9.3f %9.3f %9.3f %8.3f\n", "", name,
+                                f.tracked, f.frames, f.rotation_error_deg_mean,
+                                f.translation_error_mm_mean, f.corner_error_px_mean,
+                                f.corner_error_px_max, f.ms_per_frame);
+  }
+  if (!s.visible.empty() && std::count(s.visible.begin(), s.visible.end(), false) > 0) {
+    progress << absl::StrFormat("%-28s recovery %d frames after reappearing; %d hidden frames "
+                                "reported tracking\n",
+                                "", result.recovery_frames, result.tracking_while_hidden);
+  }
+  return result;
+}
+
+void FiguresJson(JsonWriter& json, const TrackFigures& f) {
+  json.NumberField("rotation_error_deg_mean", f.rotation_error_deg_mean)
+      .NumberField("rotation_error_deg_max", f.rotation_error_deg_max)
+      .NumberField("translation_error_mm_mean", f.translation_error_mm_mean)
+      .NumberField("translation_error_mm_max", f.translation_error_mm_max)
+      .NumberField("corner_error_px_mean", f.corner_error_px_mean)
+      .NumberField("corner_error_px_max", f.corner_error_px_max)
+      .NumberField("ms_per_frame", f.ms_per_frame)
+      .IntField("frames", f.frames)
+      .IntField("tracked", f.tracked)
+      .IntField("detections", f.detections);
+  json.BeginArray("corner_error_px");
+  for (double c : f.corner_error_px) json.Number(c);
+  json.EndArray();
+}
+
+}  // namespace
+
+absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
+                                               std::ostream& progress) {
+  cv::setNumThreads(1);  // one thread for every pipeline
+  TrackBenchResult out;
+  for (const std::string& dir : options.datasets) {
+    absl::StatusOr<Sequence> s = FromDataset(dir, options.principal_point_offset_px);
+    if (!s.ok()) return s.status();
+    absl::StatusOr<TrackSequenceResult> r = RunSequence(*s, progress);
+    if (!r.ok()) return r.status();
+    out.sequences.push_back(*std::move(r));
+  }
+  if (options.synthetic) {
+    for (TrackCondition condition : kAllTrackConditions) {
+      absl::StatusOr<Sequence> s = Rendered(condition, options.synthetic_seed, options.quick);
+      if (!s.ok()) return s.status();
+      absl::StatusOr<TrackSequenceResult> r = RunSequence(*s, progress);
+      if (!r.ok()) return r.status();
+      out.sequences.push_back(*std::move(r));
+    }
+  }
+  return out;
+}
+
+std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* stream) {
+  JsonWriter json;
+  json.BeginObject().StringField("suite", "track");
+  if (!result.sequences.empty()) {
+    json.StringField("dataset", result.sequences.front().name).BeginObject("pipelines");
+    for (const auto& [name, f] : result.sequences.front().pipelines) {
+      json.BeginObject(name);
+      FiguresJson(json, f);
+      json.EndObject();
+    }
+    json.EndObject();
+  }
+  int recovery = -1;
+  for (const TrackSequenceResult& s : result.sequences) {
+    if (s.name.rfind("full_occlusion", 0) == 0) recovery = s.recovery_frames;
+  }
+  json.IntField("recovery_frames", recovery);
+  if (stream != nullptr) {
+    json.BeginObject("stream")
+        .IntField("frames_per_stream", stream->frames_per_stream)
+        .NumberField("fps_one_stream", stream->fps_one_stream)
+        .NumberField("fps_per_stream_4", stream->fps_per_stream_4)
+        .NumberField("p50_latency_ms", stream->p50_latency_ms)
+        .NumberField("p99_latency_ms", stream->p99_latency_ms)
+        .NumberField("p50_latency_ms_4", stream->p50_latency_ms_4)
+        .NumberField("p99_latency_ms_4", stream->p99_latency_ms_4)
+        .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
+        .IntField("tracked_fraction_pct", stream->tracked_fraction_pct)
+        .NumberField("rss_growth_mb", stream->rss_growth_mb)
+        .EndObject();
+  }
+  json.BeginArray("sequences");
+  for (const TrackSequenceResult& s : result.sequences) {
+    json.BeginObject().StringField("name", s.name).IntField("recovery_frames", s.recovery_frames);
+    json.IntField("tracking_while_hidden", s.tracking_while_hidden).BeginObject("pipelines");
+    for (const auto& [name, f] : s.pipelines) {
+      json.BeginObject(name);
+      FiguresJson(json, f);
+      json.EndObject();
+    }
+    json.EndObject().EndObject();
+  }
+  json.EndArray().EndObject();
+  return json.str();
+}
+
+// --- TrackStream end to end -------------------------------------------------------------------
+
+namespace {
+
+double ResidentMb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1 << 20);
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+}
+
+void PoseProto(const vision::SE3& pose, recognition::v1::Pose& out) {
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.add_rotation(pose.rotation()(r, c));
+  }
+  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
+}
+
+struct StreamRun {
+  int answers = 0, tracked = 0;
+  uint64_t dropped = 0;
+  double seconds = 0;
+  std::vector<double> latencies_ms;
+};
+
+// One stream of `frames` frames, sent as fast as the stream accepts them.
+StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence& s,
+                       const std::string& object_id, int frames) {
+  namespace rv1 = recognition::v1;
+  grpc::ClientContext context;
+  auto stream = stub.TrackStream(&context);
+  std::vector<std::atomic<int64_t>> sent(static_cast<size_t>(frames) + 1);
+  const Clock::time_point start = Clock::now();
+  const auto now_us = [&] {
+    return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - start).count();
+  };
+  std::thread writer([&] {
+    const int n = static_cast<int>(s.frames.size());
+    for (int k = 0; k < frames; ++k) {
+      rv1::TrackRequest request;
+      if (k == 0) {
+        request.set_object_id(object_id);
+        rv1::CameraIntrinsics& intrinsics = *request.mutable_intrinsics();
+        intrinsics.set_fx(s.camera->fx());
+        intrinsics.set_fy(s.camera->fy());
+        intrinsics.set_cx(s.camera->cx());
+        intrinsics.set_cy(s.camera->cy());
+        PoseProto(s.gt[0], *request.mutable_initial_pose());
+      }
+      // Forwards then backwards: 0 1 .. n-1 n-2 .. 1 0 1 ..
+      const int period = std::max(1, 2 * n - 2);
+      const int phase = k % period;
+      const cv::Mat& frame = s.frames[static_cast<size_t>(phase < n ? phase : period - phase)];
+      rv1::RawImage& raw = *request.mutable_frame()->mutable_raw();
+      raw.set_format(rv1::PIXEL_FORMAT_GRAY8);
+      raw.set_width(static_cast<uint32_t>(frame.cols));
+      raw.set_height(static_cast<uint32_t>(frame.rows));
+      raw.set_data(frame.data, frame.total());
+      request.set_frame_id(static_cast<uint64_t>(k + 1));
+      sent[static_cast<size_t>(k + 1)] = now_us();
+      if (!stream->Write(request)) break;
+    }
+    stream->WritesDone();
+  });
+  StreamRun run;
+  rv1::TrackResponse response;
+  int64_t last = 0;
+  while (stream->Read(&response)) {
+    last = now_us();
+    ++run.answers;
+    if (response.state() == rv1::TRACK_STATE_TRACKING) ++run.tracked;
+    run.dropped = response.dropped_frames();
+    if (response.frame_id() <= static_cast<uint64_t>(frames)) {
+      run.latencies_ms.push_back((last - sent[response.frame_id()]) / 1000.0);
+    }
+  }
+  writer.join();
+  (void)stream->Finish();
+  run.seconds = last / 1e6;
+  return run;
+}
+
+}  // namespace
+
+absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
+                                             int frames_per_stream, std::ostream& progress) {
+  namespace rv1 = recognition::v1;
+  if (options.datasets.empty()) return absl::InvalidArgumentError("the stream bench needs a dataset");
+  absl::StatusOr<Sequence> s = FromDataset(options.datasets.front(), options.principal_point_offset_px);
+  if (!s.ok()) return s.status();
+
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    absl::StrCat("recog-stream-bench-", ::getpid());
+  std::filesystem::create_directories(dir);
+  absl::StatusOr<std::unique_ptr<store::ModelStore>> store =
+      store::OpenSqliteModelStore((dir / "store.db").string());
+  if (!store.ok()) return store.status();
+  server::ServerOptions server_options;
+  server_options.address = "127.0.0.1:0";
+  server_options.service.log_rpcs = false;
+  absl::StatusOr<std::unique_ptr<server::RecognitionServer>> server =
+      server::RecognitionServer::Start(server_options);
+  if (!server.ok()) return server.status();
+  (*server)->AttachStore(*std::move(store));
+  auto channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", (*server)->port()),
+                                     grpc::InsecureChannelCredentials());
+  auto stub = rv1::Recognition::NewStub(channel);
+
+  // The face with the CAD model, as a user learns it.
+  rv1::LearnObjectRequest learn;
+  learn.set_name("tracked");
+  rv1::PlanarSource& planar = *learn.mutable_planar();
+  planar.set_width_m((s->face_points[1] - s->face_points[0]).norm());
+  std::vector<uchar> png;
+  cv::imencode(".png", s->face, png);
+  planar.mutable_image()->mutable_encoded()->set_data(png.data(), png.size());
+  for (int i = 0; i < 4; ++i) {
+    rv1::Point2& p = *planar.add_image_points();
+    p.set_x(s->face_pixels[i].x);
+    p.set_y(s->face_pixels[i].y);
+    rv1::Point3& q = *planar.add_cad_points();
+    q.set_x(s->face_points[i].x());
+    q.set_y(s->face_points[i].y());
+    q.set_z(s->face_points[i].z());
+  }
+  std::ifstream cao(s->cao_path);
+  std::stringstream cao_text;
+  cao_text << cao.rdbuf();
+  planar.mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+  planar.mutable_cad_model()->set_data(cao_text.str());
+  rv1::LearnObjectResponse learned;
+  {
+    grpc::ClientContext context;
+    const grpc::Status status = stub->LearnObject(&context, learn, &learned);
+    if (!status.ok()) return absl::InternalError(absl::StrCat("learn: ", status.error_message()));
+  }
+
+  StreamFigures figures;
+  figures.frames_per_stream = frames_per_stream;
+  const double rss_before = ResidentMb();
+  // Warm-up: the first stream pays for loading the model into the cache.
+  (void)RunOneStream(*stub, *s, learned.object().id(), 20);
+  const StreamRun one = RunOneStream(*stub, *s, learned.object().id(), frames_per_stream);
+  figures.fps_one_stream = one.seconds > 0 ? one.answers / one.seconds : 0;
+  figures.p50_latency_ms = Percentile(one.latencies_ms, 0.5);
+  figures.p99_latency_ms = Percentile(one.latencies_ms, 0.99);
+  figures.tracked_fraction_pct = one.answers > 0 ? 100 * one.tracked / one.answers : 0;
+  figures.dropped_frames = one.dropped;
+
+  std::vector<StreamRun> four(4);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i) {
+    threads.emplace_back([&, i] {
+      four[i] = RunOneStream(*stub, *s, learned.object().id(), frames_per_stream);
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  std::vector<double> pooled;
+  for (const StreamRun& r : four) {
+    figures.fps_per_stream_4 += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
+    figures.dropped_frames += r.dropped;
+    pooled.insert(pooled.end(), r.latencies_ms.begin(), r.latencies_ms.end());
+  }
+  figures.p50_latency_ms_4 = Percentile(pooled, 0.5);
+  figures.p99_latency_ms_4 = Percentile(pooled, 0.99);
+  figures.rss_growth_mb = ResidentMb() - rss_before;
+
+  progress << absl::StrFormat(
+      "stream: 1 stream %.0f fps (p50 %.2f ms, p99 %.2f ms, %d %% tracking); 4 streams %.0f fps "
+      "each (p50 %.2f ms, p99 %.2f ms); %u frames dropped; resident memory %+.1f MB\n",
+      figures.fps_one_stream, figures.p50_latency_ms, figures.p99_latency_ms,
+      figures.tracked_fraction_pct, figures.fps_per_stream_4, figures.p50_latency_ms_4,
+      figures.p99_latency_ms_4, figures.dropped_frames, figures.rss_growth_mb);
+  (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  std::error_code ignored;
+  std::filesystem::remove_all(dir, ignored);
+  return figures;
+}
+
+}  // namespace bench

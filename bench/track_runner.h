@@ -1,0 +1,82 @@
+// recog-bench track: 6D tracking accuracy and speed of our edge tracker (from the ground truth and
+// from our recogniser's pose) against OpenCV contrib's rapid, on teabox-layout datasets and on
+// rendered box sequences; see RunTrackBench.
+#ifndef RECOGNITION_BENCH_TRACK_RUNNER_H_
+#define RECOGNITION_BENCH_TRACK_RUNNER_H_
+
+#include <cstdint>
+#include <map>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace bench {
+
+struct TrackBenchOptions {
+  // Teabox-layout folders (color/, ground-truth/, Camera_L.xml, model/*.cao and *.init).
+  std::vector<std::string> datasets;
+  // Added to the datasets' principal point, pixels. Blender writes u0 = width / 2 (pixel corners
+  // at integers); our pixel coordinates put the first pixel's centre at 0, hence -0.5 for renders.
+  double principal_point_offset_px = -0.5;
+  bool synthetic = true;  // also the rendered sequences (every TrackCondition)
+  int synthetic_seed = 1;
+  bool quick = false;     // fewer rendered frames
+};
+
+// Errors of one pipeline over one sequence (frames with ground truth).
+struct TrackFigures {
+  int frames = 0;
+  int tracked = 0;  // frames the pipeline reports a pose for
+  double rotation_error_deg_mean = 0, rotation_error_deg_max = 0;
+  double translation_error_mm_mean = 0, translation_error_mm_max = 0;
+  // Mean over the CAD vertices of the distance between their projections by the estimate and by
+  // the ground truth.
+  double corner_error_px_mean = 0, corner_error_px_max = 0;
+  double ms_per_frame = 0;  // tracking frames only (no detection), one thread
+  int detections = 0;       // frames the detector ran on
+  std::vector<double> corner_error_px;  // per frame; infinite when not tracked
+};
+
+struct TrackSequenceResult {
+  std::string name;
+  std::map<std::string, TrackFigures> pipelines;  // "ours", "ours_from_recognition", "rapid"
+  // full_occlusion only: frames from the box's reappearance until ours tracks it again within
+  // 2 px (-1: never), and frames reported TRACKING while the box was hidden (must be 0).
+  int recovery_frames = -1;
+  int tracking_while_hidden = 0;
+};
+
+struct TrackBenchResult {
+  std::vector<TrackSequenceResult> sequences;
+};
+
+absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
+                                               std::ostream& progress);
+
+// TrackStream end to end through a loopback server over a temp SQLite store: the first dataset's
+// face learned with its CAD model, its frames (raw GRAY8, played forwards then backwards so the
+// motion stays continuous) sent as fast as the stream takes them, from the frame-1 ground truth.
+struct StreamFigures {
+  int frames_per_stream = 0;
+  double fps_one_stream = 0;    // responses a second, one stream
+  double fps_per_stream_4 = 0;  // the same, each of 4 concurrent streams (their mean)
+  // Client-side, from sending a frame to receiving its answer, over answered frames.
+  double p50_latency_ms = 0, p99_latency_ms = 0;      // one stream
+  double p50_latency_ms_4 = 0, p99_latency_ms_4 = 0;  // 4 streams, pooled
+  uint64_t dropped_frames = 0;  // server-side drops, over all runs
+  int tracked_fraction_pct = 0; // answers in state TRACKING, one stream
+  double rss_growth_mb = 0;     // the process's resident memory after the runs minus before
+};
+
+absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
+                                             int frames_per_stream, std::ostream& progress);
+
+// The machine-readable summary (issue 7's keys): the first dataset's pipelines, the full-occlusion
+// recovery, every sequence under "sequences", and `stream` when given.
+std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* stream);
+
+}  // namespace bench
+
+#endif  // RECOGNITION_BENCH_TRACK_RUNNER_H_

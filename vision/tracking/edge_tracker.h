@@ -1,0 +1,100 @@
+// Model-based edge tracking after Drummond and Cipolla (PAMI 2002), as Kim and Kweon (section V)
+// use it: the visible CAD edges at the predicted pose, control points along them, a 1-D search
+// along each edge normal for the image edge, and a robust (Tukey IRLS) least-squares update of the
+// pose in se(3) applied through the exponential map, several iterations a frame, coarse to fine.
+#ifndef RECOGNITION_VISION_TRACKING_EDGE_TRACKER_H_
+#define RECOGNITION_VISION_TRACKING_EDGE_TRACKER_H_
+
+#include <memory>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/statusor.h"
+#include "vision/geometry/pinhole_camera.h"
+#include "vision/geometry/se3.h"
+#include "vision/stop.h"
+#include "vision/tracking/cad_model.h"
+
+namespace vision {
+
+struct EdgeTrackerOptions {
+  double control_point_spacing_px = 8;  // along each visible edge, in the image; >= 1
+  // Each side of the edge, along its normal; 1..64. It bounds the image motion a frame can
+  // follow (the teabox sequence moves up to 11 px a frame).
+  int search_range_px = 12;
+  // Coarse to fine, 1..4: 1 = full resolution only, 2 = half resolution first. Each level
+  // searches search_range_px of its own pixels, so a coarse level reaches 2^level times as far.
+  // One level by default: on the teabox sequence a second one gave the same accuracy at about
+  // twice the time (the search reads only ~150 normals; the pyramid filters every pixel).
+  int pyramid_levels = 1;
+  // IRLS iterations per level at most, >= 1; they stop early once the update is below 1e-6.
+  int iterations = 6;
+  double min_gradient = 12;  // gray levels per pixel along the normal for an edge
+  double tukey_c = 4.685;    // Tukey's constant, in robust (MAD) standard deviations
+  // The frame is lost below this fraction of control points matched within the search range.
+  double min_matched_fraction = 0.35;
+  double near_plane_m = 0.05;  // edge parts nearer the camera than this are not used
+  int border_px = 3;           // control points this close to the image border are dropped
+};
+
+// A 2-D segment of the model's outline as seen at a pose, for display and for the stream's contour.
+struct ImageSegment {
+  Eigen::Vector2d a, b;
+};
+
+struct EdgeTrackResult {
+  SE3 pose;                     // camera from object after the update; `predicted` when lost
+  int control_points = 0;       // sampled on visible edges (finest level)
+  int matched = 0;              // found an image edge in range
+  double matched_fraction = 0;  // matched / control_points (0 with no control point)
+  double residual_px = 0;       // robust RMS distance of the matched points to their edge
+  bool lost = false;            // matched_fraction < options.min_matched_fraction
+  std::vector<ImageSegment> visible_edges;  // at the returned pose
+};
+
+// Visible parts of the model's edges at `pose`. An edge is a candidate when a face it borders
+// faces the camera (so silhouettes and edges between front faces count, edges between two back
+// faces do not; edges between coplanar faces never do), and a point of it is kept when no face
+// lies in front of it (exact hidden-line removal: the ray to the point is tested against every
+// face). Parts nearer than `near_plane_m` are cut; segments are clipped to the image.
+std::vector<ImageSegment> VisibleEdges(const CadModel& model, const PinholeCamera& camera,
+                                       const SE3& pose, double near_plane_m = 0.05);
+
+// Not thread-safe: Track keeps per-edge state (the polarity of each edge's intensity step) from one
+// frame to the next, so one tracker follows one object in one stream.
+class EdgeTracker {
+ public:
+  // `model`'s indices must be valid (as ParseCao guarantees).
+  EdgeTracker(CadModel model, PinholeCamera camera, EdgeTrackerOptions options = {});
+  ~EdgeTracker();
+  EdgeTracker(EdgeTracker&&) noexcept;
+  EdgeTracker& operator=(EdgeTracker&&) noexcept;
+
+  // Moves `predicted` (camera from object) to where the model's edges meet the image's in `gray`
+  // (CV_8UC1, the camera's size). INVALID_ARGUMENT for a wrong image type or size or for options
+  // out of range; CANCELLED when `stop` asks. A lost frame is a result (lost = true, the pose left
+  // at `predicted`), not an error. The first frame after construction or Reset accepts either
+  // polarity on every edge; later frames expect each edge's polarity of the last frame tracked.
+  absl::StatusOr<EdgeTrackResult> Track(const cv::Mat& gray, const SE3& predicted,
+                                        const StopRequested& stop = {});
+
+  // Forgets the remembered polarities, for a new stream or a pose from re-detection.
+  void Reset();
+
+  const CadModel& model() const { return model_; }
+  const PinholeCamera& camera() const { return camera_; }
+  const EdgeTrackerOptions& options() const { return options_; }
+
+ private:
+  struct State;  // model geometry, pyramid, per-edge polarity, scratch buffers
+
+  CadModel model_;
+  PinholeCamera camera_;
+  EdgeTrackerOptions options_;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace vision
+
+#endif  // RECOGNITION_VISION_TRACKING_EDGE_TRACKER_H_
