@@ -43,6 +43,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// TrackStream's paced frame rate, one stream (4 streams: a quarter each).
+constexpr double kPacedFps = 240;
+
 // One sequence as every pipeline sees it.
 struct Sequence {
   std::string name;
@@ -105,18 +108,21 @@ absl::Status RectifyFace(Sequence& s) {
   size_t best_corners = 0;
   for (const std::vector<int>& face : s.model.faces) {
     if (face.size() != 4) continue;
+    // The .cao order runs counter-clockwise seen from outside; the picture's corners (top-left,
+    // top-right, bottom-right, bottom-left) run clockwise on screen, so the face's vertices are
+    // taken backwards: the picture then reads as seen, not mirrored.
     std::array<Eigen::Vector3d, 4> points;
     std::vector<cv::Point2f> to;
     for (int i = 0; i < 4; ++i) {
-      points[i] = s.model.points[face[i]];
+      points[i] = s.model.points[face[(4 - i) % 4]];
       const Eigen::Vector3d p = s.gt[0] * points[i];
       if (p.z() <= 0) break;
       const Eigen::Vector2d uv = camera.Project(p);
       to.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()));
     }
-    // Seen from outside only: the outward normal (right-hand rule) turns the image order
-    // counter-clockwise, a negative signed area with image y pointing down.
-    if (to.size() != 4 || cv::contourArea(to, true) >= 0) continue;
+    // Seen from outside only: then the reversed order is clockwise on screen, a positive signed
+    // area with image y pointing down.
+    if (to.size() != 4 || cv::contourArea(to, true) <= 0) continue;
     double px_per_m = 0;
     for (int i = 0; i < 4; ++i) {
       px_per_m = std::max(px_per_m, cv::norm(to[(i + 1) % 4] - to[i]) /
@@ -212,6 +218,10 @@ void AddFrame(const Sequence& s, int i, const std::optional<vision::SE3>& estima
   const double r = vision::RotationDistanceDeg(estimate->rotation(), s.gt[i].rotation());
   const double t = (estimate->translation() - s.gt[i].translation()).norm() * 1000;
   const double c = CornerError(s, *estimate, s.gt[i]);
+  if (i == 0) {
+    f.first_rotation_error_deg = r;
+    f.first_translation_error_mm = t;
+  }
   f.rotation_error_deg_mean += r;
   f.translation_error_mm_mean += t;
   f.corner_error_px_mean += c;
@@ -272,9 +282,10 @@ TrackFigures RunOurs(const Sequence& s, const FaceDetector& detector,
 }
 
 // rapid from the first frame's ground truth, each frame from the last pose, as its sample runs.
-TrackFigures RunRapid(const Sequence& s) {
+TrackFigures RunRapid(const Sequence& s, const RapidOptions& options) {
   TrackFigures f;
-  absl::StatusOr<RapidTracker> rapid = RapidTracker::Create(s.model, *s.camera, RapidKind::kRapid);
+  absl::StatusOr<RapidTracker> rapid =
+      RapidTracker::Create(s.model, *s.camera, RapidKind::kRapid, options);
   vision::SE3 pose = s.gt[0];
   double ms = 0;
   for (size_t i = 0; i < s.frames.size(); ++i) {
@@ -299,10 +310,21 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
   if (!detector.ok()) return detector.status();
   TrackSequenceResult result;
   result.name = s.name;
+  absl::StatusOr<std::optional<vision::SE3>> initial =
+      detector->Detector(*s.camera)(s.frames[0], {});
+  if (!initial.ok()) return initial.status();
+  if (initial->has_value()) {
+    result.initial_rotation_error_deg =
+        vision::RotationDistanceDeg((*initial)->rotation(), s.gt[0].rotation());
+    result.initial_translation_error_mm =
+        ((*initial)->translation() - s.gt[0].translation()).norm() * 1000;
+  }
   result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0], result, true);
   TrackSequenceResult ignored;
   result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt, ignored, false);
-  result.pipelines["rapid"] = RunRapid(s);
+  result.pipelines["rapid"] = RunRapid(s, RapidOptions{});
+  // The settings of OpenCV's Python sample (track_marker.py): 40 lines of radius 10.
+  result.pipelines["rapid_sample"] = RunRapid(s, RapidOptions{.num_lines = 40, .search_radius_px = 10});
   progress << absl::StrFormat("%-28s %-22s %7s %9s %9s %9s %9s %8s\n", s.name, "pipeline",
                               "tracked", "rot deg", "trans mm", "px mean", "px max", "ms/frame");
   for (const auto& [name, f] : result.pipelines) {
@@ -311,6 +333,12 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
                                 f.translation_error_mm_mean, f.corner_error_px_mean,
                                 f.corner_error_px_max, f.ms_per_frame);
   }
+  const TrackFigures& refined = result.pipelines["ours_from_recognition"];
+  progress << absl::StrFormat(
+      "%-28s initial pose from recognition: %.3f deg, %.3f mm; refined by the tracker on the "
+      "same frame: %.3f deg, %.3f mm\n",
+      "", result.initial_rotation_error_deg, result.initial_translation_error_mm,
+      refined.first_rotation_error_deg, refined.first_translation_error_mm);
   if (!s.visible.empty() && std::count(s.visible.begin(), s.visible.end(), false) > 0) {
     progress << absl::StrFormat("%-28s recovery %d frames after reappearing; %d hidden frames "
                                 "reported tracking\n",
@@ -329,7 +357,9 @@ void FiguresJson(JsonWriter& json, const TrackFigures& f) {
       .NumberField("ms_per_frame", f.ms_per_frame)
       .IntField("frames", f.frames)
       .IntField("tracked", f.tracked)
-      .IntField("detections", f.detections);
+      .IntField("detections", f.detections)
+      .NumberField("first_rotation_error_deg", f.first_rotation_error_deg)
+      .NumberField("first_translation_error_mm", f.first_translation_error_mm);
   json.BeginArray("corner_error_px");
   for (double c : f.corner_error_px) json.Number(c);
   json.EndArray();
@@ -372,6 +402,12 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     }
     json.EndObject();
   }
+  if (!result.sequences.empty()) {
+    json.BeginObject("initial_pose_from_recognition")
+        .NumberField("rotation_error_deg", result.sequences.front().initial_rotation_error_deg)
+        .NumberField("translation_error_mm", result.sequences.front().initial_translation_error_mm)
+        .EndObject();
+  }
   int recovery = -1;
   for (const TrackSequenceResult& s : result.sequences) {
     if (s.name.rfind("full_occlusion", 0) == 0) recovery = s.recovery_frames;
@@ -386,7 +422,10 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
         .NumberField("p99_latency_ms", stream->p99_latency_ms)
         .NumberField("p50_latency_ms_4", stream->p50_latency_ms_4)
         .NumberField("p99_latency_ms_4", stream->p99_latency_ms_4)
+        .NumberField("paced_fps", kPacedFps)
         .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
+        .IntField("flood_answers", stream->flood_answers)
+        .NumberField("rss_growth_first_flood_mb", stream->rss_growth_first_flood_mb)
         .IntField("tracked_fraction_pct", stream->tracked_fraction_pct)
         .NumberField("rss_growth_mb", stream->rss_growth_mb)
         .EndObject();
@@ -394,7 +433,10 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
   json.BeginArray("sequences");
   for (const TrackSequenceResult& s : result.sequences) {
     json.BeginObject().StringField("name", s.name).IntField("recovery_frames", s.recovery_frames);
-    json.IntField("tracking_while_hidden", s.tracking_while_hidden).BeginObject("pipelines");
+    json.IntField("tracking_while_hidden", s.tracking_while_hidden)
+        .NumberField("initial_rotation_error_deg", s.initial_rotation_error_deg)
+        .NumberField("initial_translation_error_mm", s.initial_translation_error_mm)
+        .BeginObject("pipelines");
     for (const auto& [name, f] : s.pipelines) {
       json.BeginObject(name);
       FiguresJson(json, f);
@@ -437,9 +479,9 @@ struct StreamRun {
   std::vector<double> latencies_ms;
 };
 
-// One stream of `frames` frames, sent as fast as the stream accepts them.
+// One stream of `frames` frames, sent at `fps` (0: as fast as the stream accepts them).
 StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence& s,
-                       const std::string& object_id, int frames) {
+                       const std::string& object_id, int frames, double fps) {
   namespace rv1 = recognition::v1;
   grpc::ClientContext context;
   auto stream = stub.TrackStream(&context);
@@ -451,6 +493,10 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
   std::thread writer([&] {
     const int n = static_cast<int>(s.frames.size());
     for (int k = 0; k < frames; ++k) {
+      if (fps > 0) {
+        std::this_thread::sleep_until(start + std::chrono::microseconds(
+                                                  static_cast<int64_t>(k * 1e6 / fps)));
+      }
       rv1::TrackRequest request;
       if (k == 0) {
         request.set_object_id(object_id);
@@ -551,40 +597,50 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
 
   StreamFigures figures;
   figures.frames_per_stream = frames_per_stream;
-  const double rss_before = ResidentMb();
+  const std::string& id = learned.object().id();
   // Warm-up: the first stream pays for loading the model into the cache.
-  (void)RunOneStream(*stub, *s, learned.object().id(), 20);
-  const StreamRun one = RunOneStream(*stub, *s, learned.object().id(), frames_per_stream);
+  (void)RunOneStream(*stub, *s, id, 20, 0);
+  // Throughput and latency: frames at kPacedFps, a camera faster than the 100 fps asked for, so
+  // every processed frame is the next in the sequence and the motion between them stays real.
+  const StreamRun one = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps);
   figures.fps_one_stream = one.seconds > 0 ? one.answers / one.seconds : 0;
   figures.p50_latency_ms = Percentile(one.latencies_ms, 0.5);
   figures.p99_latency_ms = Percentile(one.latencies_ms, 0.99);
   figures.tracked_fraction_pct = one.answers > 0 ? 100 * one.tracked / one.answers : 0;
-  figures.dropped_frames = one.dropped;
-
   std::vector<StreamRun> four(4);
   std::vector<std::thread> threads;
   for (int i = 0; i < 4; ++i) {
     threads.emplace_back([&, i] {
-      four[i] = RunOneStream(*stub, *s, learned.object().id(), frames_per_stream);
+      four[i] = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps / 4);
     });
   }
   for (std::thread& t : threads) t.join();
   std::vector<double> pooled;
   for (const StreamRun& r : four) {
     figures.fps_per_stream_4 += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
-    figures.dropped_frames += r.dropped;
     pooled.insert(pooled.end(), r.latencies_ms.begin(), r.latencies_ms.end());
   }
   figures.p50_latency_ms_4 = Percentile(pooled, 0.5);
   figures.p99_latency_ms_4 = Percentile(pooled, 0.99);
-  figures.rss_growth_mb = ResidentMb() - rss_before;
-
+  // Overload: frames flooded as fast as the stream takes them. Two floods, the second twice as
+  // long: memory that stays flat grows by no more the second time than the first.
+  const double rss_before = ResidentMb();
+  const StreamRun flood = RunOneStream(*stub, *s, id, frames_per_stream, 0);
+  const double rss_after_first = ResidentMb();
+  const StreamRun longer = RunOneStream(*stub, *s, id, 2 * frames_per_stream, 0);
+  figures.dropped_frames = flood.dropped + longer.dropped;
+  figures.flood_answers = flood.answers + longer.answers;
+  figures.rss_growth_mb = ResidentMb() - rss_after_first;
+  figures.rss_growth_first_flood_mb = rss_after_first - rss_before;
   progress << absl::StrFormat(
-      "stream: 1 stream %.0f fps (p50 %.2f ms, p99 %.2f ms, %d %% tracking); 4 streams %.0f fps "
-      "each (p50 %.2f ms, p99 %.2f ms); %u frames dropped; resident memory %+.1f MB\n",
-      figures.fps_one_stream, figures.p50_latency_ms, figures.p99_latency_ms,
-      figures.tracked_fraction_pct, figures.fps_per_stream_4, figures.p50_latency_ms_4,
-      figures.p99_latency_ms_4, figures.dropped_frames, figures.rss_growth_mb);
+      "stream, frames sent at %.0f fps: 1 stream %.0f fps (p50 %.2f ms, p99 %.2f ms, %d %% "
+      "tracking); 4 streams at %.0f fps each: %.0f fps each (p50 %.2f ms, p99 %.2f ms)\n"
+      "flooded: %d answers, %u frames dropped; resident memory %+.1f MB over the first flood, "
+      "%+.1f MB over the second (twice as long)\n",
+      kPacedFps, figures.fps_one_stream, figures.p50_latency_ms, figures.p99_latency_ms,
+      figures.tracked_fraction_pct, kPacedFps / 4, figures.fps_per_stream_4,
+      figures.p50_latency_ms_4, figures.p99_latency_ms_4, figures.flood_answers,
+      figures.dropped_frames, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
   (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
   std::error_code ignored;
   std::filesystem::remove_all(dir, ignored);

@@ -35,6 +35,9 @@ struct TrackFigures {
   // the ground truth.
   double corner_error_px_mean = 0, corner_error_px_max = 0;
   double ms_per_frame = 0;  // tracking frames only (no detection), one thread
+  // The first frame's errors (-1 when it is not tracked): for ours_from_recognition, the
+  // recogniser's pose refined by the tracker on that same frame, the stream's first answer.
+  double first_rotation_error_deg = -1, first_translation_error_mm = -1;
   int detections = 0;       // frames the detector ran on
   std::vector<double> corner_error_px;  // per frame; infinite when not tracked
 };
@@ -46,6 +49,10 @@ struct TrackSequenceResult {
   // 2 px (-1: never), and frames reported TRACKING while the box was hidden (must be 0).
   int recovery_frames = -1;
   int tracking_while_hidden = 0;
+  // The recogniser's pose in the first frame (the stream's initial pose), before any tracking;
+  // negative when it finds nothing.
+  double initial_rotation_error_deg = -1;
+  double initial_translation_error_mm = -1;
 };
 
 struct TrackBenchResult {
@@ -57,17 +64,22 @@ absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
 
 // TrackStream end to end through a loopback server over a temp SQLite store: the first dataset's
 // face learned with its CAD model, its frames (raw GRAY8, played forwards then backwards so the
-// motion stays continuous) sent as fast as the stream takes them, from the frame-1 ground truth.
+// motion stays continuous) from the frame-1 ground truth. Throughput and latency with frames paced
+// at 240 fps (one stream) and 60 fps each (4 streams); overload with frames flooded.
 struct StreamFigures {
   int frames_per_stream = 0;
-  double fps_one_stream = 0;    // responses a second, one stream
+  double fps_one_stream = 0;    // answers a second, one stream
   double fps_per_stream_4 = 0;  // the same, each of 4 concurrent streams (their mean)
   // Client-side, from sending a frame to receiving its answer, over answered frames.
   double p50_latency_ms = 0, p99_latency_ms = 0;      // one stream
   double p50_latency_ms_4 = 0, p99_latency_ms_4 = 0;  // 4 streams, pooled
-  uint64_t dropped_frames = 0;  // server-side drops, over all runs
-  int tracked_fraction_pct = 0; // answers in state TRACKING, one stream
-  double rss_growth_mb = 0;     // the process's resident memory after the runs minus before
+  int tracked_fraction_pct = 0;  // answers in state TRACKING, one paced stream
+  // Flooded: answers, server-side drops, and resident memory growth over a first flood and over
+  // a second twice as long (flat memory: the second grows no more than the first).
+  int flood_answers = 0;
+  uint64_t dropped_frames = 0;
+  double rss_growth_first_flood_mb = 0;
+  double rss_growth_mb = 0;
 };
 
 absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,

@@ -17,13 +17,17 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
+#include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "absl/time/time.h"
 #include "client/annotate.h"
 #include "client/annotate_cloud.h"
 #include "client/cli_args.h"
 #include "client/recognition_client.h"
+#include "client/track_video.h"
 #include "vision/io/camera_file.h"
+#include "vision/io/image_header.h"
+#include "vision/tracking/cad_model.h"
 #include "vision/shape/shape_input.h"
 
 namespace {
@@ -37,6 +41,10 @@ commands:
   learn --name NAME --width-m W [--object-id ID] IMAGE
                             learn a planar object from a frontal, cropped image W metres wide
                             (--object-id: add a new version to that object)
+  learn ... --cad FILE.cao --face A,B,C,D IMAGE
+                            also the object's CAD model (ViSP .cao) for tracking: the picture
+                            shows the face whose vertices A, B, C, D sit at its top-left,
+                            top-right, bottom-right and bottom-left corners
   learn --name NAME --mesh FILE [--units m|mm] [--object-id ID]
                             learn a 3D object from a mesh or point cloud (PLY, OBJ, STL, PCD)
   recognize [--annotate OUT.png] [--pipeline paper|default] [--object-id ID]... IMAGE
@@ -51,6 +59,9 @@ commands:
        [--annotate OUT.png] IMAGE
                             the 6D pose of every instance of one planar object; FILE is the
                             camera's OpenCV YAML/XML calibration or ViSP XML
+  track --object-id ID --intrinsics FILE [--version N] [--annotate OUT.mp4] VIDEO|FOLDER
+                            follow a planar object learned with a CAD model through a video or
+                            a folder of pictures: one line a frame (state, quality, position)
   list                      every object in the catalogue
   get ID | get --name NAME  one object and its versions
   delete ID [--version N]   delete an object, or only its version N
@@ -195,7 +206,8 @@ int SendLearn(const Session& session, const rv1::LearnObjectRequest& request,
 
 int Learn(const Session& session, const std::vector<std::string>& argv) {
   absl::StatusOr<cli::Args> args =
-      cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id", "mesh", "units"}});
+      cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id", "mesh", "units", "cad",
+                                           "face"}});
   if (!args.ok()) return Usage(args.status().message());
   const std::optional<std::string> width = args->Last("width-m");
   const std::optional<std::string> mesh = args->Last("mesh");
@@ -205,6 +217,7 @@ int Learn(const Session& session, const std::vector<std::string>& argv) {
   if (request.name().empty() && request.object_id().empty()) return Usage("learn needs --name");
   if (mesh.has_value()) {
     if (width.has_value()) return Usage("--width-m is for images; a --mesh has its own size");
+    if (args->Last("cad").has_value()) return Usage("--cad is for pictures; a --mesh is its own");
     if (!args->operands.empty()) return Usage("learn --mesh FILE takes no IMAGE");
     FileRead read = Read3dFile(*mesh, *args);
     if (!read.usage.empty()) return Usage(read.usage);
@@ -219,11 +232,58 @@ int Learn(const Session& session, const std::vector<std::string>& argv) {
   if (!absl::SimpleAtod(*width, &width_m)) {
     return Usage(absl::StrCat("--width-m: not a number: ", *width));
   }
+  const std::optional<std::string> cad = args->Last("cad");
+  const std::optional<std::string> face = args->Last("face");
+  if (cad.has_value() != face.has_value()) return Usage("--cad and --face go together");
   const std::string& path = args->operands[0];
   absl::StatusOr<std::string> image = ReadFile(path);
   if (!image.ok()) return Failed(image.status());
   rv1::PlanarSource& planar = *request.mutable_planar();
   planar.set_width_m(width_m);
+  if (cad.has_value()) {
+    // The picture's corners (top-left, top-right, bottom-right, bottom-left) show the CAD
+    // vertices --face names.
+    const std::vector<std::string> parts = absl::StrSplit(*face, ',');
+    std::vector<int> vertices;
+    for (const std::string& part : parts) {
+      int v = -1;
+      if (!absl::SimpleAtoi(part, &v) || v < 0) break;
+      vertices.push_back(v);
+    }
+    if (vertices.size() != 4 || parts.size() != 4) {
+      return Usage(absl::StrCat("--face: 4 CAD vertex numbers as A,B,C,D, not ", *face));
+    }
+    absl::StatusOr<std::string> text = ReadFile(*cad);
+    if (!text.ok()) return Failed(text.status());
+    absl::StatusOr<vision::CadModel> model = vision::ParseCao(*text);
+    if (!model.ok()) {
+      return Failed(absl::InvalidArgumentError(
+          absl::StrCat(*cad, ": ", std::string(model.status().message()))));
+    }
+    absl::StatusOr<vision::ImageHeader> header = vision::ReadImageHeader(*image);
+    if (!header.ok()) {
+      return Failed(absl::InvalidArgumentError(
+          absl::StrCat(path, ": ", std::string(header.status().message()))));
+    }
+    const double w = header->width, h = header->height;
+    const double corners[4][2] = {{0, 0}, {w, 0}, {w, h}, {0, h}};
+    for (int i = 0; i < 4; ++i) {
+      if (vertices[i] >= static_cast<int>(model->points.size())) {
+        return Usage(absl::StrCat("--face: ", *cad, " has ", model->points.size(),
+                                  " vertices, no vertex ", vertices[i]));
+      }
+      rv1::Point2& p = *planar.add_image_points();
+      p.set_x(corners[i][0]);
+      p.set_y(corners[i][1]);
+      const Eigen::Vector3d& v = model->points[static_cast<size_t>(vertices[i])];
+      rv1::Point3& q = *planar.add_cad_points();
+      q.set_x(v.x());
+      q.set_y(v.y());
+      q.set_z(v.z());
+    }
+    planar.mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+    *planar.mutable_cad_model()->mutable_data() = *std::move(text);
+  }
   *planar.mutable_image()->mutable_encoded()->mutable_data() = *std::move(image);
   return SendLearn(session, request, path);
 }
@@ -433,6 +493,73 @@ int Pose(const Session& session, const std::vector<std::string>& argv) {
   return 0;
 }
 
+int Track(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(
+      argv, {.with_value = {"object-id", "intrinsics", "version", "annotate"}});
+  if (!args.ok()) return Usage(args.status().message());
+  const std::optional<std::string> id = args->Last("object-id");
+  const std::optional<std::string> intrinsics = args->Last("intrinsics");
+  if (!id.has_value() || !intrinsics.has_value() || args->operands.size() != 1) {
+    return Usage("track needs --object-id ID, --intrinsics FILE and one VIDEO or FOLDER");
+  }
+  const std::optional<std::string> annotate = args->Last("annotate");
+  if (annotate.has_value() && !absl::EndsWith(absl::AsciiStrToLower(*annotate), ".mp4")) {
+    return Usage("--annotate writes an .mp4 video");
+  }
+  rv1::TrackRequest first;
+  first.set_object_id(*id);
+  if (std::optional<std::string> version = args->Last("version")) {
+    uint32_t n = 0;
+    if (!absl::SimpleAtoi(*version, &n) || n == 0) {
+      return Usage(absl::StrCat("--version: a version number >= 1, not ", *version));
+    }
+    first.set_version(n);
+  }
+  absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
+  if (!k.ok()) return Failed(k.status());
+  *first.mutable_intrinsics() = *std::move(k);
+  const std::string& path = args->operands[0];
+  absl::StatusOr<std::unique_ptr<cli::FrameSource>> frames = cli::FrameSource::Open(path);
+  if (!frames.ok()) return Failed(frames.status());
+
+  Progress(absl::StrCat("tracking object ", *id, " through ", path, "..."));
+  std::unique_ptr<client::TrackStreamCall> call = session.client.OpenTrackStream();
+  int sent = 0, tracked = 0;
+  for (rv1::TrackRequest request = first;; request = rv1::TrackRequest()) {
+    absl::StatusOr<std::optional<rv1::Image>> frame = (*frames)->Next();
+    if (!frame.ok()) return Failed(frame.status());
+    if (!frame->has_value()) break;
+    *request.mutable_frame() = **std::move(frame);
+    request.set_frame_id(static_cast<uint64_t>(++sent));
+    absl::StatusOr<rv1::TrackResponse> answer = call->Send(request);
+    if (!answer.ok()) return Failed(answer.status());
+    if (answer->tracked()) ++tracked;
+    if (session.json) {
+      rv1::TrackResponse line = *answer;
+      line.clear_contour();  // one line a frame; the contour goes to --annotate
+      PrintJson(line);
+    } else {
+      const std::string state = absl::AsciiStrToLower(
+          absl::StripPrefix(rv1::TrackState_Name(answer->state()), "TRACK_STATE_"));
+      std::printf("frame %-5llu %-12s quality %.2f", static_cast<unsigned long long>(answer->frame_id()),
+                  state.c_str(), answer->quality());
+      if (answer->tracked()) {
+        std::printf("  t = (%.4f, %.4f, %.4f) m", answer->pose().translation(0),
+                    answer->pose().translation(1), answer->pose().translation(2));
+      }
+      if (!answer->error().empty()) std::printf("  %s", answer->error().c_str());
+      std::printf("  %.1f ms\n", answer->latency_ms());
+    }
+    if (annotate.has_value()) {
+      if (absl::Status s = (*frames)->Annotate(*answer, *annotate); !s.ok()) return Failed(s);
+    }
+  }
+  if (absl::Status s = call->Finish(); !s.ok()) return Failed(s);
+  if (sent == 0) return Failed(absl::InvalidArgumentError(absl::StrCat(path, ": no frames")));
+  if (!session.json) std::printf("%d frames, %d tracked\n", sent, tracked);
+  return 0;
+}
+
 int List(const Session& session, const std::vector<std::string>& argv) {
   if (!argv.empty()) return Usage("list takes no arguments");
   // Every page, printed as one response.
@@ -562,6 +689,7 @@ int main(int argc, char** argv) {
   if (command == "learn") return Learn(session, rest);
   if (command == "recognize") return Recognize(session, rest);
   if (command == "pose") return Pose(session, rest);
+  if (command == "track") return Track(session, rest);
   if (command == "list") return List(session, rest);
   if (command == "get") return Get(session, rest);
   if (command == "delete") return Delete(session, rest);

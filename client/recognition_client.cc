@@ -59,6 +59,42 @@ absl::StatusOr<rv1::EstimatePoseResponse> RecognitionClient::EstimatePose(
   return Call<rv1::EstimatePoseResponse>(&rv1::Recognition::Stub::EstimatePose, request);
 }
 
+TrackStreamCall::TrackStreamCall(const std::shared_ptr<grpc::Channel>& channel)
+    : stream_(rv1::Recognition::NewStub(channel)->TrackStream(&context_)) {}
+
+TrackStreamCall::~TrackStreamCall() {
+  if (!finished_) {
+    context_.TryCancel();
+    (void)stream_->Finish();
+  }
+}
+
+absl::StatusOr<rv1::TrackResponse> TrackStreamCall::Send(const rv1::TrackRequest& request) {
+  rv1::TrackResponse response;
+  const bool written = stream_->Write(request);
+  if (written && !request.has_frame()) return response;
+  if (written && stream_->Read(&response)) return response;
+  // The server ended the stream; its status says why.
+  finished_ = true;
+  const grpc::Status status = stream_->Finish();
+  if (status.ok()) return absl::AbortedError("the server ended the stream");
+  return FromGrpc(status);
+}
+
+absl::Status TrackStreamCall::Finish() {
+  if (finished_) return absl::OkStatus();
+  finished_ = true;
+  stream_->WritesDone();
+  rv1::TrackResponse ignored;
+  while (stream_->Read(&ignored)) {
+  }
+  return FromGrpc(stream_->Finish());
+}
+
+std::unique_ptr<TrackStreamCall> RecognitionClient::OpenTrackStream() const {
+  return std::make_unique<TrackStreamCall>(channel_);
+}
+
 absl::StatusOr<rv1::ListObjectsResponse> RecognitionClient::ListObjects(
     const rv1::ListObjectsRequest& request) const {
   return Call<rv1::ListObjectsResponse>(&rv1::Recognition::Stub::ListObjects, request);

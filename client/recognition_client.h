@@ -1,5 +1,5 @@
-// A C++ client of recognition.v1.Recognition: one method per unary RPC, errors as absl::Status with
-// the gRPC code and message unchanged.
+// A C++ client of recognition.v1.Recognition: one method per unary RPC and a frame-by-frame
+// TrackStream, errors as absl::Status with the gRPC code and message unchanged.
 #ifndef RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_
 #define RECOGNITION_CLIENT_RECOGNITION_CLIENT_H_
 
@@ -7,6 +7,8 @@
 #include <string>
 
 #include <grpcpp/channel.h>
+#include <grpcpp/client_context.h>
+#include <grpcpp/support/sync_stream.h>
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
@@ -19,6 +21,28 @@ struct ClientOptions {
   absl::Duration deadline = absl::Seconds(60);
   // Largest message sent or received; the server's default limit is 64 MiB too.
   int max_message_bytes = 64 << 20;
+};
+
+// One TrackStream, frame by frame: each Send writes one message and waits for its answer, so a
+// caller that sends no faster than answers come back never has a frame dropped. Not thread-safe.
+class TrackStreamCall {
+ public:
+  explicit TrackStreamCall(const std::shared_ptr<grpc::Channel>& channel);
+  ~TrackStreamCall();
+
+  // Sends `request` (the first names the object) and returns the answer to its frame. A message
+  // without a frame gets no answer: then the response is empty. Errors end the stream: the
+  // status is the server's (Finish is then not needed).
+  absl::StatusOr<recognition::v1::TrackResponse> Send(const recognition::v1::TrackRequest& request);
+  // Half-closes and returns how the stream ended.
+  absl::Status Finish();
+
+ private:
+  grpc::ClientContext context_;
+  std::unique_ptr<grpc::ClientReaderWriter<recognition::v1::TrackRequest,
+                                           recognition::v1::TrackResponse>>
+      stream_;
+  bool finished_ = false;
 };
 
 class RecognitionClient {
@@ -43,6 +67,9 @@ class RecognitionClient {
       const recognition::v1::GetObjectRequest& request) const;
   absl::StatusOr<recognition::v1::DeleteObjectResponse> DeleteObject(
       const recognition::v1::DeleteObjectRequest& request) const;
+
+  // Opens a TrackStream. It has no deadline: it lasts until Finish or the server ends it.
+  std::unique_ptr<TrackStreamCall> OpenTrackStream() const;
 
   // Asks the server's standard grpc.health.v1 service: true when it serves (its store is open),
   // false while it starts or drains.

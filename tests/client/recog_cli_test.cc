@@ -101,7 +101,14 @@ TEST_F(RecogCliTest, BadUsageExitsTwo) {
         "pose --object-id 1 --cloud s.ply --max-instances 0", "pose --object-id 1 x.png",
         "pose --object-id 1 --cloud s.ply --intrinsics k.xml",
         "pose --object-id 1 --intrinsics k.xml --annotate out.ply x.png",
-        "pose --object-id 1 --intrinsics k.xml --units mm x.png"}) {
+        "pose --object-id 1 --intrinsics k.xml --units mm x.png", "track",
+        "track --object-id 1 v.mp4", "track --intrinsics k.xml v.mp4",
+        "track --object-id 1 --intrinsics k.xml", "track --object-id 1 --intrinsics k.xml a b",
+        "track --object-id 1 --intrinsics k.xml --annotate out.png v.mp4",
+        "track --object-id 1 --intrinsics k.xml --version 0 v.mp4",
+        "learn --name a --width-m 0.1 --cad m.cao x.png",
+        "learn --name a --width-m 0.1 --face 0,1,2,3 x.png",
+        "learn --name a --mesh m.ply --cad m.cao --face 0,1,2,3"}) {
     const Outcome run = Recog(Server() + " " + args);
     EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
     EXPECT_FALSE(run.err.empty()) << args;

@@ -152,7 +152,7 @@ absl::StatusOr<CameraFile> ParseFileStorage(std::string_view text) {
   if (k_node.empty()) return Invalid("no camera_matrix");
   auto k = ReadMatrix(k_node, "camera_matrix");
   if (!k.ok()) return k.status();
-  if (k->values.size() != 9 || (k->rows != 3 && k->rows != 1)) {
+  if (!(k->rows == 3 && k->cols == 3) && !(k->rows == 1 && k->cols == 9)) {
     return Invalid(absl::StrCat("camera_matrix is ", k->rows, "x", k->cols, ", not 3x3"));
   }
   const std::vector<double>& v = k->values;
@@ -185,20 +185,19 @@ absl::StatusOr<CameraFile> ParseFileStorage(std::string_view text) {
     }
     camera.distortion = std::move(d->values);
   }
-  const std::pair<const char*, int*> sizes[] = {{"image_width", &camera.width},
-                                                {"image_height", &camera.height}};
-  for (const auto& [key, out] : sizes) {
-    cv::FileNode node = fs[key];
-    if (node.empty()) {
-      // OpenCV's calibration tutorial spells them image_Width and image_Height.
-      std::string alt = key;
-      alt[6] = static_cast<char>(alt[6] - 'a' + 'A');
-      node = fs[alt];
-    }
+  // OpenCV's calibration tutorial spells them image_Width and image_Height.
+  struct Side {
+    const char* name;
+    const char* tutorial_name;
+    int* out;
+  };
+  for (const Side& side : {Side{"image_width", "image_Width", &camera.width},
+                           Side{"image_height", "image_Height", &camera.height}}) {
+    const cv::FileNode node = FindKey(fs, {side.name, side.tutorial_name});
     if (node.empty()) continue;
-    auto value = ReadSize(node, key, kMaxImageSide);
+    auto value = ReadSize(node, side.name, kMaxImageSide);
     if (!value.ok()) return value.status();
-    *out = *value;
+    *side.out = *value;
   }
   return Validate(std::move(camera));
 }

@@ -185,6 +185,15 @@ distortion_coefficients:
   EXPECT_NE(refused.status().message().find("equidistant"), std::string::npos);
 }
 
+TEST(CameraFileTest, ReadsTheCalibrationTutorialsSpelling) {
+  cv::FileStorage fs("out_camera_data.xml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+  fs << "image_Width" << 640 << "image_Height" << 480 << "Camera_Matrix" << DefaultK()
+     << "Distortion_Coefficients" << DefaultD();
+  auto camera = ParseCameraFile(fs.releaseAndGetString());
+  ASSERT_TRUE(camera.ok()) << camera.status();
+  ExpectDefault(*camera);
+}
+
 TEST(CameraFileTest, MissingDistortionMeansNone) {
   auto camera = ParseCameraFile(WriteOpencv(".yml", DefaultK(), cv::Mat()));
   ASSERT_TRUE(camera.ok()) << camera.status();
