@@ -9,6 +9,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "vision/geometry/homography.h"
 
 namespace bench {
 namespace {
@@ -267,24 +268,6 @@ struct Intrinsics {
     return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};
   }
 };
-
-// The homography taking src[i] to dst[i] (4 points, no three collinear), h33 = 1.
-Eigen::Matrix3d Homography4(const std::array<Eigen::Vector2d, 4>& src,
-                            const std::array<Eigen::Vector2d, 4>& dst) {
-  Eigen::Matrix<double, 8, 8> a;
-  Eigen::Matrix<double, 8, 1> b;
-  for (int i = 0; i < 4; ++i) {
-    const double x = src[i].x(), y = src[i].y(), u = dst[i].x(), v = dst[i].y();
-    a.row(2 * i) << x, y, 1, 0, 0, 0, -u * x, -u * y;
-    a.row(2 * i + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y;
-    b(2 * i) = u;
-    b(2 * i + 1) = v;
-  }
-  const Eigen::Matrix<double, 8, 1> h = a.fullPivLu().solve(b);
-  Eigen::Matrix3d m;
-  m << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1;
-  return m;
-}
 
 // Image pixel -> pixel of the supersampled layer over `roi` (pixel centres at (j + 0.5) / s).
 Eigen::Matrix3d ToLayer(const cv::Rect& roi, int s) {
@@ -619,7 +602,7 @@ absl::StatusOr<TrackSequence> RenderTrackSequence(const TrackSceneOptions& optio
         }
         const double w = face.texture_w - 0.5, h = face.texture_h - 0.5;
         const Eigen::Matrix3d texture_to_image =
-            Homography4({Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(w, -0.5),
+            vision::FourPointHomography({Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(w, -0.5),
                          Eigen::Vector2d(w, h), Eigen::Vector2d(-0.5, h)},
                         dst);
         const float shade = static_cast<float>(0.35 + 0.75 * std::max(0.0, -normal.dot(light)));

@@ -178,28 +178,6 @@ struct BadLearn {
   rv1::LearnObjectRequest request;
 };
 
-// The teabox of ../shared/data/tracking (ViSP's tutorial model): 0.165 x 0.068 x 0.08 m.
-constexpr char kTeaboxCao[] =
-    "V1\n8\n0 0 0\n0 0 -0.08\n0.165 0 -0.08\n0.165 0 0\n0.165 0.068 0\n0.165 0.068 -0.08\n"
-    "0 0.068 -0.08\n0 0.068 0\n0\n0\n6\n4 0 1 2 3\n4 1 6 5 2\n4 4 5 6 7\n4 0 3 4 7\n"
-    "4 5 4 3 2\n4 0 7 6 1\n0\n0\n";
-
-// Ties a 256x256 picture to the teabox's face y = 0 (its .cao's vertices 0, 3, 2, 1 at the
-// picture's top-left, top-right, bottom-right and bottom-left corners).
-void AddTeaboxFace(rv1::PlanarSource& planar) {
-  const double image[4][2] = {{0, 0}, {256, 0}, {256, 256}, {0, 256}};
-  const double cad[4][3] = {{0, 0, 0}, {0.165, 0, 0}, {0.165, 0, -0.08}, {0, 0, -0.08}};
-  for (int i = 0; i < 4; ++i) {
-    rv1::Point2& p = *planar.add_image_points();
-    p.set_x(image[i][0]);
-    p.set_y(image[i][1]);
-    rv1::Point3& q = *planar.add_cad_points();
-    q.set_x(cad[i][0]);
-    q.set_y(cad[i][1]);
-    q.set_z(cad[i][2]);
-  }
-}
-
 TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
   const std::string png = EncodePng(TexturedImage(256, 256, 8));
   std::vector<BadLearn> cases;
@@ -267,15 +245,15 @@ TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
   });
   add("CAD model without its correspondences", [](auto& r) {
     r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
-    r.mutable_planar()->mutable_cad_model()->set_data(kTeaboxCao);
+    r.mutable_planar()->mutable_cad_model()->set_data(testing_server::kTeaboxCao);
   });
   add("CAD model not in CAO", [](auto& r) {
-    AddTeaboxFace(*r.mutable_planar());
+    testing_server::AddTeaboxFace(*r.mutable_planar(), 256, 256);
     r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_PLY);
     r.mutable_planar()->mutable_cad_model()->set_data("ply\nformat ascii 1.0\nend_header\n");
   });
   add("CAD model a truncated CAO", [](auto& r) {
-    AddTeaboxFace(*r.mutable_planar());
+    testing_server::AddTeaboxFace(*r.mutable_planar(), 256, 256);
     r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
     r.mutable_planar()->mutable_cad_model()->set_data("V1\n8\n0 0 0\n");
   });

@@ -128,4 +128,24 @@ recognition::v1::LearnObjectRequest PlanarLearnRequest(const std::string& name,
   return request;
 }
 
+const char kTeaboxCao[] =
+    "V1\n8\n0 0 0\n0 0 -0.08\n0.165 0 -0.08\n0.165 0 0\n0.165 0.068 0\n0.165 0.068 -0.08\n"
+    "0 0.068 -0.08\n0 0.068 0\n0\n0\n6\n4 0 1 2 3\n4 1 6 5 2\n4 4 5 6 7\n4 0 3 4 7\n"
+    "4 5 4 3 2\n4 0 7 6 1\n0\n0\n";
+
+void AddTeaboxFace(recognition::v1::PlanarSource& planar, int width, int height) {
+  const double w = width, h = height;
+  const double image[4][2] = {{0, 0}, {w, 0}, {w, h}, {0, h}};
+  const double cad[4][3] = {{0, 0, 0}, {0.165, 0, 0}, {0.165, 0, -0.08}, {0, 0, -0.08}};
+  for (int i = 0; i < 4; ++i) {
+    recognition::v1::Point2& p = *planar.add_image_points();
+    p.set_x(image[i][0]);
+    p.set_y(image[i][1]);
+    recognition::v1::Point3& q = *planar.add_cad_points();
+    q.set_x(cad[i][0]);
+    q.set_y(cad[i][1]);
+    q.set_z(cad[i][2]);
+  }
+}
+
 }  // namespace testing_server

@@ -56,6 +56,14 @@ std::string ReadFile(const std::string& path);
 recognition::v1::LearnObjectRequest PlanarLearnRequest(const std::string& name,
                                                        const std::string& png);
 
+// The teabox of ../shared/data/tracking (ViSP's tutorial model) as .cao text: 0.165 x 0.068 x
+// 0.08 m, 8 vertices, 6 faces.
+extern const char kTeaboxCao[];
+
+// Ties `planar`'s picture, width x height pixels, to the teabox's face y = 0: its .cao vertices
+// 0, 3, 2, 1 at the picture's top-left, top-right, bottom-right and bottom-left corners.
+void AddTeaboxFace(recognition::v1::PlanarSource& planar, int width, int height);
+
 }  // namespace testing_server
 
 #endif  // RECOGNITION_TESTS_SERVER_TEST_SERVER_H_

@@ -22,12 +22,6 @@ namespace rv1 = recognition::v1;
 using testing_server::EncodePng;
 using testing_server::TestServer;
 
-// The teabox of ../shared/data/tracking (ViSP's tutorial model): 0.165 x 0.068 x 0.08 m.
-constexpr char kTeaboxCao[] =
-    "V1\n8\n0 0 0\n0 0 -0.08\n0.165 0 -0.08\n0.165 0 0\n0.165 0.068 0\n0.165 0.068 -0.08\n"
-    "0 0.068 -0.08\n0 0.068 0\n0\n0\n6\n4 0 1 2 3\n4 1 6 5 2\n4 4 5 6 7\n4 0 3 4 7\n"
-    "4 5 4 3 2\n4 0 7 6 1\n0\n0\n";
-
 // Learns `face` (a 330x160 picture of the teabox's face y = 0: .cao vertices 0, 3, 2, 1 at its
 // top-left, top-right, bottom-right and bottom-left corners) with the teabox's CAD model.
 rv1::LearnObjectRequest TeaboxFaceRequest(const std::string& name, const cv::Mat& face) {
@@ -36,20 +30,9 @@ rv1::LearnObjectRequest TeaboxFaceRequest(const std::string& name, const cv::Mat
   rv1::PlanarSource& planar = *request.mutable_planar();
   planar.set_width_m(0.165);
   planar.mutable_image()->mutable_encoded()->set_data(EncodePng(face));
-  const double w = face.cols, h = face.rows;
-  const double image[4][2] = {{0, 0}, {w, 0}, {w, h}, {0, h}};
-  const double cad[4][3] = {{0, 0, 0}, {0.165, 0, 0}, {0.165, 0, -0.08}, {0, 0, -0.08}};
-  for (int i = 0; i < 4; ++i) {
-    rv1::Point2& p = *planar.add_image_points();
-    p.set_x(image[i][0]);
-    p.set_y(image[i][1]);
-    rv1::Point3& q = *planar.add_cad_points();
-    q.set_x(cad[i][0]);
-    q.set_y(cad[i][1]);
-    q.set_z(cad[i][2]);
-  }
+  testing_server::AddTeaboxFace(planar, face.cols, face.rows);
   planar.mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
-  planar.mutable_cad_model()->set_data(kTeaboxCao);
+  planar.mutable_cad_model()->set_data(testing_server::kTeaboxCao);
   return request;
 }
 

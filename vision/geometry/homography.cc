@@ -243,4 +243,21 @@ bool PlausibleOutline(const Homography& h, int model_width, int model_height, do
   return sv(1) > 1e-9 && sv(0) / sv(1) <= max_anisotropy;
 }
 
+Eigen::Matrix3d FourPointHomography(const std::array<Eigen::Vector2d, 4>& from,
+                                    const std::array<Eigen::Vector2d, 4>& to) {
+  Eigen::Matrix<double, 8, 8> a;
+  Eigen::Matrix<double, 8, 1> b;
+  for (int i = 0; i < 4; ++i) {
+    const double x = from[i].x(), y = from[i].y(), u = to[i].x(), v = to[i].y();
+    a.row(2 * i) << x, y, 1, 0, 0, 0, -u * x, -u * y;
+    a.row(2 * i + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y;
+    b(2 * i) = u;
+    b(2 * i + 1) = v;
+  }
+  const Eigen::Matrix<double, 8, 1> h = a.fullPivLu().solve(b);
+  Eigen::Matrix3d m;
+  m << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1;
+  return m;
+}
+
 }  // namespace vision

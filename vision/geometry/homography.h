@@ -7,6 +7,8 @@
 #include <span>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "absl/status/statusor.h"
 #include "vision/planar/planar_model.h"
 
@@ -42,6 +44,11 @@ struct HomographyFit {
 absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
                                                  std::span<const Point2d> scene,
                                                  const HomographyOptions& options);
+
+// The homography taking each of the 4 points `from` exactly onto `to` (no three collinear),
+// normalised to h33 = 1; double precision throughout (cv::getPerspectiveTransform rounds to float).
+Eigen::Matrix3d FourPointHomography(const std::array<Eigen::Vector2d, 4>& from,
+                                    const std::array<Eigen::Vector2d, 4>& to);
 
 // Maps a point; returns false if it lands at or behind the line at infinity (w <= 0).
 bool Apply(const Homography& h, const Point2d& p, Point2d* out);

@@ -5,7 +5,6 @@
 #include <vector>
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
 #include <Eigen/SVD>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -20,24 +19,6 @@ namespace {
 // Twice the signed area of the triangle a b c.
 double Cross(const Point2d& a, const Point2d& b, const Point2d& c) {
   return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-}
-
-// The homography mapping the 4 `from` points exactly onto `to` (h33 = 1), in double precision.
-Eigen::Matrix3d FourPointHomography(const std::array<Point2d, 4>& from,
-                                    const std::array<Point2d, 4>& to) {
-  Eigen::Matrix<double, 8, 8> a;
-  Eigen::Matrix<double, 8, 1> b;
-  for (int i = 0; i < 4; ++i) {
-    const double x = from[i].x, y = from[i].y, u = to[i].x, v = to[i].y;
-    a.row(2 * i) << x, y, 1, 0, 0, 0, -u * x, -u * y;
-    a.row(2 * i + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y;
-    b(2 * i) = u;
-    b(2 * i + 1) = v;
-  }
-  const Eigen::Matrix<double, 8, 1> h = a.fullPivLu().solve(b);
-  Eigen::Matrix3d out;
-  out << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1;
-  return out;
 }
 
 // Whether no 3 of the 4 points are (nearly) collinear, relative to their spread.
@@ -176,7 +157,12 @@ absl::StatusOr<PlanarObjectFrame> PlanarObjectFrame::Create(const PlanarModel& m
   if (!GeneralPosition(image)) {
     return absl::InvalidArgumentError("image_points must be 4 points with no 3 on a line");
   }
-  frame.pixel_to_plane_ = FourPointHomography(image, plane);
+  std::array<Eigen::Vector2d, 4> from, to;
+  for (int i = 0; i < 4; ++i) {
+    from[i] = {image[i].x, image[i].y};
+    to[i] = {plane[i].x, plane[i].y};
+  }
+  frame.pixel_to_plane_ = FourPointHomography(from, to);
   frame.anchor_pixels_ = image;
   frame.anchor_points_ = cad;
   return frame;
