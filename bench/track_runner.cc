@@ -130,7 +130,8 @@ absl::Status RectifyFace(Sequence& s) {
     }
     const int w = static_cast<int>(std::lround((points[1] - points[0]).norm() * px_per_m));
     const int h = static_cast<int>(std::lround((points[3] - points[0]).norm() * px_per_m));
-    const std::vector<cv::Point2f> from = {{0, 0}, {float(w), 0}, {float(w), float(h)}, {0, float(h)}};
+    const std::vector<cv::Point2f> from = {
+        {0, 0}, {float(w), 0}, {float(w), float(h)}, {0, float(h)}};
     cv::Mat rectified;
     cv::warpPerspective(s.frames[0], rectified, cv::getPerspectiveTransform(from, to),
                         cv::Size(w, h), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP);
@@ -324,7 +325,8 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
   result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt, ignored, false);
   result.pipelines["rapid"] = RunRapid(s, RapidOptions{});
   // The settings of OpenCV's Python sample (track_marker.py): 40 lines of radius 10.
-  result.pipelines["rapid_sample"] = RunRapid(s, RapidOptions{.num_lines = 40, .search_radius_px = 10});
+  result.pipelines["rapid_sample"] =
+      RunRapid(s, RapidOptions{.num_lines = 40, .search_radius_px = 10});
   progress << absl::StrFormat("%-28s %-22s %7s %9s %9s %9s %9s %8s\n", s.name, "pipeline",
                               "tracked", "rot deg", "trans mm", "px mean", "px max", "ms/frame");
   for (const auto& [name, f] : result.pipelines) {
@@ -545,8 +547,11 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
 absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
                                              int frames_per_stream, std::ostream& progress) {
   namespace rv1 = recognition::v1;
-  if (options.datasets.empty()) return absl::InvalidArgumentError("the stream bench needs a dataset");
-  absl::StatusOr<Sequence> s = FromDataset(options.datasets.front(), options.principal_point_offset_px);
+  if (options.datasets.empty()) {
+    return absl::InvalidArgumentError("the stream bench needs a dataset");
+  }
+  absl::StatusOr<Sequence> s =
+      FromDataset(options.datasets.front(), options.principal_point_offset_px);
   if (!s.ok()) return s.status();
 
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /

@@ -433,7 +433,9 @@ int Pose(const Session& session, const std::vector<std::string>& argv) {
   if (!cloud.has_value() && !intrinsics.has_value()) {
     return Usage("pose IMAGE needs --intrinsics FILE (OpenCV YAML/XML or ViSP XML)");
   }
-  if (!cloud.has_value() && args->Last("units").has_value()) return Usage("--units goes with --cloud");
+  if (!cloud.has_value() && args->Last("units").has_value()) {
+    return Usage("--units goes with --cloud");
+  }
   rv1::EstimatePoseRequest request;
   request.set_object_id(*id);
   if (std::optional<std::string> version = args->Last("version")) {
@@ -541,8 +543,9 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
     } else {
       const std::string state = absl::AsciiStrToLower(
           absl::StripPrefix(rv1::TrackState_Name(answer->state()), "TRACK_STATE_"));
-      std::printf("frame %-5llu %-12s quality %.2f", static_cast<unsigned long long>(answer->frame_id()),
-                  state.c_str(), answer->quality());
+      std::printf("frame %-5llu %-12s quality %.2f",
+                  static_cast<unsigned long long>(answer->frame_id()), state.c_str(),
+                  answer->quality());
       if (answer->tracked()) {
         std::printf("  t = (%.4f, %.4f, %.4f) m", answer->pose().translation(0),
                     answer->pose().translation(1), answer->pose().translation(2));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -93,9 +94,10 @@ absl::Status FrameSource::Annotate(const rv1::TrackResponse& answer, const std::
   }
   const std::string state = absl::AsciiStrToLower(
       rv1::TrackState_Name(answer.state()).substr(std::string("TRACK_STATE_").size()));
-  cv::putText(drawn, absl::StrFormat("%llu %s %.2f", static_cast<unsigned long long>(answer.frame_id()), state,
-                                     answer.quality()),
-              cv::Point(8, 24), cv::FONT_HERSHEY_SIMPLEX, 0.7, colour, 2, cv::LINE_AA);
+  const std::string label = absl::StrFormat(
+      "%llu %s %.2f", static_cast<unsigned long long>(answer.frame_id()), state, answer.quality());
+  cv::putText(drawn, label, cv::Point(8, 24), cv::FONT_HERSHEY_SIMPLEX, 0.7, colour, 2,
+              cv::LINE_AA);
   m.writer.write(drawn);
   return absl::OkStatus();
 }

@@ -149,7 +149,9 @@ class PlanarFamily final : public ModelFamily {
     }
     if (n2 == 4) {
       vision::PlanarModel points;
-      for (const rv1::Point2& p : planar.image_points()) points.image_points.push_back({p.x(), p.y()});
+      for (const rv1::Point2& p : planar.image_points()) {
+        points.image_points.push_back({p.x(), p.y()});
+      }
       for (const rv1::Point3& p : planar.cad_points()) {
         points.cad_points.push_back({p.x(), p.y(), p.z()});
       }

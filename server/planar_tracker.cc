@@ -26,9 +26,9 @@ namespace {
 // The pose a client sent: 9 + 3 finite values, the rotation orthonormal to 1e-3 (then made exact).
 absl::StatusOr<vision::SE3> PoseFromProto(const rv1::Pose& pose, absl::string_view field) {
   if (pose.rotation_size() != 9 || pose.translation_size() != 3) {
-    return absl::InvalidArgumentError(absl::StrCat(field, ": 9 rotation and 3 translation values, got ",
-                                                   pose.rotation_size(), " and ",
-                                                   pose.translation_size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": 9 rotation and 3 translation values, got ", pose.rotation_size(),
+                     " and ", pose.translation_size()));
   }
   Eigen::Matrix3d r;
   Eigen::Vector3d t;

@@ -122,7 +122,8 @@ TEST_F(TrackStreamTest, FirstMessageIsChecked) {
 }
 
 TEST_F(TrackStreamTest, AnObjectWithoutCadModelCannotBeTracked) {
-  rv1::LearnObjectRequest request = TeaboxFaceRequest("poster", testing_server::TexturedImage(330, 160, 6));
+  rv1::LearnObjectRequest request =
+      TeaboxFaceRequest("poster", testing_server::TexturedImage(330, 160, 6));
   request.mutable_planar()->clear_cad_model();
   rv1::TrackRequest first;
   first.set_object_id(Learn(request));
@@ -141,11 +142,10 @@ TEST_F(TrackStreamTest, EachFrameGetsItsAnswerAndBadFramesDoNotTearTheStream) {
 
   grpc::ClientContext context;
   auto stream = stub_->TrackStream(&context);
-  std::vector<rv1::TrackRequest> sent = {first,
-                                         FrameMessage(2, "\x89PNG\r\n\x1a\nnot really"),
-                                         rv1::TrackRequest(),
-                                         FrameMessage(4, EncodePng(testing_server::NoiseImage(200, 100, 2))),
-                                         FrameMessage(5, EncodePng(testing_server::NoiseImage(320, 240, 3)))};
+  std::vector<rv1::TrackRequest> sent = {
+      first, FrameMessage(2, "\x89PNG\r\n\x1a\nnot really"), rv1::TrackRequest(),
+      FrameMessage(4, EncodePng(testing_server::NoiseImage(200, 100, 2))),
+      FrameMessage(5, EncodePng(testing_server::NoiseImage(320, 240, 3)))};
   sent[2].set_frame_id(3);  // a message with no frame
   std::vector<rv1::TrackResponse> answers;
   for (const rv1::TrackRequest& request : sent) {

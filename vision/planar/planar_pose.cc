@@ -137,7 +137,9 @@ absl::StatusOr<PlanarObjectFrame> PlanarObjectFrame::Create(const PlanarModel& m
   const Eigen::JacobiSVD<Eigen::Matrix<double, 4, 3>> svd(centred, Eigen::ComputeFullV);
   const Eigen::Vector3d normal = svd.matrixV().col(2);
   double off_plane = 0;
-  for (int i = 0; i < 4; ++i) off_plane = std::max(off_plane, std::abs(normal.dot(cad[i] - centroid)));
+  for (int i = 0; i < 4; ++i) {
+    off_plane = std::max(off_plane, std::abs(normal.dot(cad[i] - centroid)));
+  }
   if (!(extent > 0) || off_plane > 0.01 * extent) {
     return absl::InvalidArgumentError(absl::StrCat(
         "cad_points must lie on one plane (they show a planar face): the farthest is ", off_plane,

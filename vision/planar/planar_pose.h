@@ -1,5 +1,5 @@
-// The 6D pose of a recognised planar object (Kim and Kweon, section IV): its anchor points mapped into
-// the scene by the recognised homography give an initial pose, refined by Gauss-Newton on the
+// The 6D pose of a recognised planar object (Kim and Kweon, section IV): its anchor points mapped
+// into the scene by the recognised homography give an initial pose, refined by Gauss-Newton on the
 // homography's inliers.
 #ifndef RECOGNITION_VISION_PLANAR_PLANAR_POSE_H_
 #define RECOGNITION_VISION_PLANAR_PLANAR_POSE_H_

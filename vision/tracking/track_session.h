@@ -1,5 +1,5 @@
-// One object followed through one camera stream: the edge tracker frame to frame, a detector for the
-// first pose and after loss, and the state a robot acts on (initialising, tracking, lost).
+// One object followed through one camera stream: the edge tracker frame to frame, a detector for
+// the first pose and after loss, and the state a robot acts on (initialising, tracking, lost).
 #ifndef RECOGNITION_VISION_TRACKING_TRACK_SESSION_H_
 #define RECOGNITION_VISION_TRACKING_TRACK_SESSION_H_
 

@@ -125,7 +125,8 @@ TEST(PlanarPoseTest, NoisyInliersGiveAnAccuratePoseAndRejectTheMirrorSolution) {
   EXPECT_LT(RotationDistanceDeg(pose.camera_from_object.rotation(), truth.rotation()), 0.3);
   EXPECT_LT((pose.camera_from_object.translation() - truth.translation()).norm(), 0.002);
   EXPECT_NEAR(pose.rms_px, 0.5 * std::sqrt(2.0), 0.15);
-  // At 40 degrees of tilt the other solution of the plane's ambiguity explains the inliers far worse.
+  // At 40 degrees of tilt the other solution of the plane's ambiguity explains the inliers far
+  // worse.
   EXPECT_GT(pose.alternative_rms_px, 3 * pose.rms_px);
 }
 
