@@ -243,8 +243,7 @@ void Finish(TrackFigures& f, double ms_sum, int timed) {
 
 // Our session over the sequence: from `initial`, or from the recogniser's pose when nullopt.
 TrackFigures RunOurs(const Sequence& s, const FaceDetector& detector,
-                     std::optional<vision::SE3> initial, TrackSequenceResult& result,
-                     bool record_recovery) {
+                     std::optional<vision::SE3> initial) {
   vision::TrackSession session(vision::EdgeTracker(s.model, *s.camera),
                                detector.Detector(*s.camera), initial);
   TrackFigures f;
@@ -262,24 +261,26 @@ TrackFigures RunOurs(const Sequence& s, const FaceDetector& detector,
       ++timed;
     }
     AddFrame(s, static_cast<int>(i), tracked ? std::optional(step->pose) : std::nullopt, f);
-    if (record_recovery && !s.visible.empty() && !s.visible[i] && tracked) {
-      ++result.tracking_while_hidden;
-    }
   }
   Finish(f, ms, timed);
-  if (record_recovery && !s.visible.empty()) {
-    const auto last_hidden = std::find(s.visible.rbegin(), s.visible.rend(), false);
-    if (last_hidden != s.visible.rend()) {
-      const size_t back = static_cast<size_t>(s.visible.rend() - last_hidden);  // first visible
-      for (size_t i = back; i < f.corner_error_px.size(); ++i) {
-        if (f.corner_error_px[i] < 2) {
-          result.recovery_frames = static_cast<int>(i - back);
-          break;
-        }
-      }
+  return f;
+}
+
+// From `f`'s per-frame errors (infinite when not tracked): the frames reported tracked while the
+// box was hidden, and the frames from its reappearance until it is tracked within 2 px again.
+void RecordOcclusion(const Sequence& s, const TrackFigures& f, TrackSequenceResult& result) {
+  for (size_t i = 0; i < s.visible.size(); ++i) {
+    if (!s.visible[i] && std::isfinite(f.corner_error_px[i])) ++result.tracking_while_hidden;
+  }
+  const auto last_hidden = std::find(s.visible.rbegin(), s.visible.rend(), false);
+  if (last_hidden == s.visible.rend()) return;
+  const size_t back = static_cast<size_t>(s.visible.rend() - last_hidden);  // first visible
+  for (size_t i = back; i < f.corner_error_px.size(); ++i) {
+    if (f.corner_error_px[i] < 2) {
+      result.recovery_frames = static_cast<int>(i - back);
+      return;
     }
   }
-  return f;
 }
 
 // rapid from the first frame's ground truth, each frame from the last pose, as its sample runs.
@@ -320,9 +321,9 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
     result.initial_translation_error_mm =
         ((*initial)->translation() - s.gt[0].translation()).norm() * 1000;
   }
-  result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0], result, true);
-  TrackSequenceResult ignored;
-  result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt, ignored, false);
+  result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0]);
+  RecordOcclusion(s, result.pipelines["ours"], result);
+  result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt);
   result.pipelines["rapid"] = RunRapid(s, RapidOptions{});
   // The settings of OpenCV's Python sample (track_marker.py): 40 lines of radius 10.
   result.pipelines["rapid_sample"] =

@@ -1,5 +1,7 @@
 #include "client/recognition_client.h"
 
+#include <utility>
+
 #include <grpcpp/client_context.h>
 #include <grpcpp/create_channel.h>
 #include <grpcpp/security/credentials.h>
@@ -72,7 +74,8 @@ TrackStreamCall::~TrackStreamCall() {
 absl::StatusOr<rv1::TrackResponse> TrackStreamCall::Send(const rv1::TrackRequest& request) {
   rv1::TrackResponse response;
   const bool written = stream_->Write(request);
-  if (written && !request.has_frame()) return response;
+  const bool first = !std::exchange(started_, true);
+  if (written && first && !request.has_frame()) return response;
   if (written && stream_->Read(&response)) return response;
   // The server ended the stream; its status says why.
   finished_ = true;

@@ -30,9 +30,10 @@ class TrackStreamCall {
   explicit TrackStreamCall(const std::shared_ptr<grpc::Channel>& channel);
   ~TrackStreamCall();
 
-  // Sends `request` (the first names the object) and returns the answer to its frame. A message
-  // without a frame gets no answer: then the response is empty. Errors end the stream: the
-  // status is the server's (Finish is then not needed).
+  // Sends `request` (the first names the object) and returns its answer. The first message
+  // without a frame gets none: then the response is empty; a later one is answered
+  // TRACK_STATE_FRAME_ERROR. Errors end the stream: the status is the server's (Finish is then not
+  // needed).
   absl::StatusOr<recognition::v1::TrackResponse> Send(const recognition::v1::TrackRequest& request);
   // Half-closes and returns how the stream ended.
   absl::Status Finish();
@@ -42,6 +43,7 @@ class TrackStreamCall {
   std::unique_ptr<grpc::ClientReaderWriter<recognition::v1::TrackRequest,
                                            recognition::v1::TrackResponse>>
       stream_;
+  bool started_ = false;  // the first message is sent
   bool finished_ = false;
 };
 

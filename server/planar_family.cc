@@ -168,11 +168,6 @@ class PlanarFamily final : public ModelFamily {
         return absl::InvalidArgumentError(
             "planar.cad_model.format must be CAO (ViSP's format, the one edge tracking follows)");
       }
-      absl::StatusOr<vision::CadModel> cad = vision::ParseCao(planar.cad_model().data());
-      if (!cad.ok()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("planar.cad_model: ", std::string(cad.status().message())));
-      }
     }
     if (!planar.has_image()) return absl::InvalidArgumentError("planar.image is required");
     return absl::OkStatus();
@@ -182,6 +177,14 @@ class PlanarFamily final : public ModelFamily {
                                         const InputLimits& limits,
                                         const vision::StopRequested& stop) const override {
     const rv1::PlanarSource& planar = request.planar();
+    // Parsed here, behind admission: a CAD file may be as large as a message.
+    if (!planar.cad_model().data().empty()) {
+      absl::StatusOr<vision::CadModel> cad = vision::ParseCao(planar.cad_model().data());
+      if (!cad.ok()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("planar.cad_model: ", std::string(cad.status().message())));
+      }
+    }
     absl::StatusOr<cv::Mat> gray =
         GrayFromProto(planar.image(), "planar.image", limits.max_image_pixels);
     if (!gray.ok()) return gray.status();

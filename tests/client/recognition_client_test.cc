@@ -77,6 +77,45 @@ TEST_F(RecognitionClientTest, ErrorsKeepCodeAndMessage) {
   EXPECT_EQ(client.LearnObject({}).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+TEST_F(RecognitionClientTest, TrackStreamAnswersEachMessageInStep) {
+  const client::RecognitionClient client(server_->address());
+  rv1::LearnObjectRequest learn = testing_server::PlanarLearnRequest(
+      "teabox", EncodePng(TexturedImage(330, 160, 3)));
+  testing_server::AddTeaboxFace(*learn.mutable_planar(), 330, 160);
+  learn.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+  learn.mutable_planar()->mutable_cad_model()->set_data(testing_server::kTeaboxCao);
+  absl::StatusOr<rv1::LearnObjectResponse> learned = client.LearnObject(learn);
+  ASSERT_TRUE(learned.ok()) << learned.status();
+
+  std::unique_ptr<client::TrackStreamCall> call = client.OpenTrackStream();
+  rv1::TrackRequest first;
+  first.set_object_id(learned->object().id());
+  first.mutable_intrinsics()->set_fx(700);
+  first.mutable_intrinsics()->set_fy(700);
+  first.mutable_intrinsics()->set_cx(160);
+  first.mutable_intrinsics()->set_cy(120);
+  absl::StatusOr<rv1::TrackResponse> answer = call->Send(first);  // no frame: no answer
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->state(), rv1::TRACK_STATE_UNSPECIFIED);
+
+  rv1::TrackRequest empty;
+  empty.set_frame_id(1);
+  answer = call->Send(empty);  // a later message without a frame is answered as a bad frame
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->frame_id(), 1u);
+  EXPECT_EQ(answer->state(), rv1::TRACK_STATE_FRAME_ERROR);
+
+  rv1::TrackRequest frame;
+  frame.set_frame_id(2);
+  frame.mutable_frame()->mutable_encoded()->set_data(
+      EncodePng(testing_server::NoiseImage(320, 240, 4)));
+  answer = call->Send(frame);
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_EQ(answer->frame_id(), 2u);
+  EXPECT_EQ(answer->state(), rv1::TRACK_STATE_INITIALIZING);
+  EXPECT_TRUE(call->Finish().ok());
+}
+
 TEST_F(RecognitionClientTest, ServingFollowsTheStore) {
   absl::StatusOr<std::unique_ptr<TestServer>> starting =
       TestServer::Start(testing_server::QuietOptions(), /*attach_store=*/false);
