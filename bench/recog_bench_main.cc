@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "bench/handeye_runner.h"
 #include "bench/planar_report.h"
 #include "bench/planar_runner.h"
 #include "bench/ppf_runner.h"
@@ -29,6 +30,16 @@ constexpr std::string_view kUsage =
     "       recog-bench track [--json FILE] [--dataset DIR]... [--shared-data DIR] [--quick]\n"
     "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
     "                         [--seed N]\n"
+    "       recog-bench handeye [--json FILE] [--shared-data DIR] [--trials N]\n"
+    "\n"
+    "handeye: our hand-eye calibration (vision::CalibrateHandEye: Tsai-Lenz, Park-Martin,\n"
+    "Daniilidis) and OpenCV's calibrateHandEye (TSAI, PARK, HORAUD, ANDREFF, DANIILIDIS) on the\n"
+    "same stations: calib/handeye_synthetic_gt (exact), the Franka eye-in-hand set (targets by\n"
+    "our chessboard finder, 9x6 x 23.6 mm) against ViSP's published eMc, the eye-to-hand set\n"
+    "(AprilTag 36h11, 48 mm; distance from the methods' medoid), the time for 24 stations\n"
+    "(median of 201 calls), and seeded noisy rigs: error against noise (12 stations) and\n"
+    "against the number of stations (0.2 deg, 1 mm).\n"
+    "  --trials N          rigs a curve point (default 20)\n"
     "\n"
     "track: our edge tracker (vision::TrackSession, default options) from the first frame's\n"
     "ground truth (ours) and from our recogniser's pose (ours_from_recognition: the face\n"
@@ -307,6 +318,38 @@ int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::
   return WriteJson(json_path, bench::RepeatabilityJson(*rows, command));
 }
 
+int RunHandEye(const std::vector<std::string_view>& args, const std::string& command) {
+  bench::HandEyeBenchOptions options;
+  options.shared_data = DefaultSharedData();
+  std::string json_path;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--json" || a == "--shared-data" || a == "--trials") {
+      if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
+      const std::string v(args[++i]);
+      if (a == "--json") json_path = v;
+      if (a == "--shared-data") options.shared_data = v;
+      if (a == "--trials") {
+        options.noise_trials = std::atoi(v.c_str());
+        if (options.noise_trials < 1) return Usage("--trials: a count >= 1");
+      }
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+  absl::StatusOr<bench::HandEyeBenchResult> result = bench::RunHandEyeBench(options, std::cerr);
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  bench::PrintHandEyeTable(*result, std::cout);
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, bench::HandEyeJson(*result, command));
+}
+
 int main(int argc, char** argv) {
   // The server's heap settings (server/main.cc). Without them, whichever pipeline touches a new
   // image size first pays the page faults of fresh buffers and the ones after it reuse its freed
@@ -324,6 +367,7 @@ int main(int argc, char** argv) {
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
   if (args[0] == "ppf") return RunPpf({args.begin() + 1, args.end()}, command);
   if (args[0] == "track") return RunTrack({args.begin() + 1, args.end()});
+  if (args[0] == "handeye") return RunHandEye({args.begin() + 1, args.end()}, command);
   if (args[0] == "repeatability") {
     return RunRepeatabilitySuite({args.begin() + 1, args.end()}, command);
   }

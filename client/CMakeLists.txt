@@ -24,5 +24,6 @@ target_link_libraries(recognition_client
 # library stays proto and gRPC only).
 add_executable(recog recog_main.cc cli_args.cc annotate.cc annotate_cloud.cc track_video.cc)
 target_link_libraries(recog PRIVATE recognition_client recognition_vision recognition_vision_tracking
+  recognition_vision_calibration
   recognition_vision_shape absl::strings
   absl::str_format opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)

@@ -25,6 +25,7 @@
 #include "client/cli_args.h"
 #include "client/recognition_client.h"
 #include "client/track_video.h"
+#include "vision/calibration/station_files.h"
 #include "vision/io/camera_file.h"
 #include "vision/io/image_header.h"
 #include "vision/tracking/cad_model.h"
@@ -62,6 +63,13 @@ commands:
   track --object-id ID --intrinsics FILE [--version N] [--annotate OUT.mp4] VIDEO|FOLDER
                             follow a planar object learned with a CAD model through a video or
                             a folder of pictures: one line a frame (state, quality, position)
+  calibrate-handeye --poses DIR --images DIR --intrinsics FILE
+       (--board COLSxROWS --square M | --apriltag SIZE_M [--tag-id N])
+       [--eye-to-hand] [--method tsai|park|daniilidis]
+                            the camera's pose on the gripper (eye in hand; --eye-to-hand: in
+                            the robot's base frame) from robot poses (ViSP *_rPe_N.yaml,
+                            base_from_gripper) and pictures of the target (*_image-N.png);
+                            --board counts inner corners
   list                      every object in the catalogue
   get ID | get --name NAME  one object and its versions
   delete ID [--version N]   delete an object, or only its version N
@@ -563,6 +571,130 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
   return 0;
 }
 
+void PoseToProto(const vision::SE3& pose, rv1::Pose& out) {
+  for (int i = 0; i < 9; ++i) out.add_rotation(pose.rotation()(i / 3, i % 3));
+  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
+}
+
+// --board COLSxROWS --square M or --apriltag SIZE [--tag-id N]; a usage problem otherwise.
+absl::StatusOr<rv1::CalibrationTarget> TargetOf(const cli::Args& args) {
+  const std::optional<std::string> board = args.Last("board"), square = args.Last("square");
+  const std::optional<std::string> tag = args.Last("apriltag"), id = args.Last("tag-id");
+  rv1::CalibrationTarget target;
+  if (board.has_value() == tag.has_value()) {
+    return absl::InvalidArgumentError(
+        "calibrate-handeye needs the target: --board COLSxROWS --square M, or --apriltag SIZE_M");
+  }
+  if (board.has_value()) {
+    const std::vector<std::string> sides = absl::StrSplit(*board, 'x');
+    uint32_t columns = 0, rows = 0;
+    double side = 0;
+    if (sides.size() != 2 || !absl::SimpleAtoi(sides[0], &columns) ||
+        !absl::SimpleAtoi(sides[1], &rows)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--board: inner corners as COLSxROWS (e.g. 9x6), not ", *board));
+    }
+    if (!square.has_value() || !absl::SimpleAtod(*square, &side)) {
+      return absl::InvalidArgumentError("--board needs --square M, the square's side in metres");
+    }
+    if (id.has_value()) return absl::InvalidArgumentError("--tag-id goes with --apriltag");
+    target.mutable_chessboard()->set_inner_columns(columns);
+    target.mutable_chessboard()->set_inner_rows(rows);
+    target.mutable_chessboard()->set_square_m(side);
+    return target;
+  }
+  double size = 0;
+  int32_t n = -1;
+  if (!absl::SimpleAtod(*tag, &size)) {
+    return absl::InvalidArgumentError(absl::StrCat("--apriltag: the tag's side in metres, not ", *tag));
+  }
+  if (id.has_value() && !absl::SimpleAtoi(*id, &n)) {
+    return absl::InvalidArgumentError(absl::StrCat("--tag-id: a tag number, not ", *id));
+  }
+  if (square.has_value()) return absl::InvalidArgumentError("--square goes with --board");
+  target.mutable_apriltag()->set_size_m(size);
+  target.mutable_apriltag()->set_id(n);
+  return target;
+}
+
+int CalibrateHandEye(const Session& session, const std::vector<std::string>& argv) {
+  absl::StatusOr<cli::Args> args = cli::ParseArgs(
+      argv, {.with_value = {"poses", "images", "intrinsics", "board", "square", "apriltag",
+                            "tag-id", "method"},
+             .switches = {"eye-to-hand"}});
+  if (!args.ok()) return Usage(args.status().message());
+  const std::optional<std::string> poses = args->Last("poses"), images = args->Last("images");
+  const std::optional<std::string> intrinsics = args->Last("intrinsics");
+  if (!poses.has_value() || !images.has_value() || !intrinsics.has_value()) {
+    return Usage("calibrate-handeye needs --poses DIR --images DIR --intrinsics FILE");
+  }
+  if (!args->operands.empty()) return Usage("calibrate-handeye takes no operands");
+  absl::StatusOr<rv1::CalibrationTarget> target = TargetOf(*args);
+  if (!target.ok()) return Usage(target.status().message());
+  rv1::CalibrateHandEyeRequest request;
+  *request.mutable_target() = *std::move(target);
+  const std::string method = args->Last("method").value_or("tsai");
+  if (method == "tsai") {
+    request.set_method(rv1::HAND_EYE_METHOD_TSAI);
+  } else if (method == "park") {
+    request.set_method(rv1::HAND_EYE_METHOD_PARK);
+  } else if (method == "daniilidis") {
+    request.set_method(rv1::HAND_EYE_METHOD_DANIILIDIS);
+  } else {
+    return Usage(absl::StrCat("--method: tsai, park or daniilidis, not ", method));
+  }
+  const bool eye_to_hand = args->switches.contains("eye-to-hand");
+  request.set_setup(eye_to_hand ? rv1::HAND_EYE_SETUP_EYE_TO_HAND : rv1::HAND_EYE_SETUP_EYE_IN_HAND);
+
+  absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
+  if (!k.ok()) return Failed(k.status());
+  *request.mutable_intrinsics() = *std::move(k);
+  absl::StatusOr<std::vector<vision::StationFiles>> files =
+      vision::FindStationFiles(*poses, *images);
+  if (!files.ok()) return Failed(files.status());
+  for (const vision::StationFiles& f : *files) {
+    absl::StatusOr<std::string> text = ReadFile(f.pose.string());
+    if (!text.ok()) return Failed(text.status());
+    absl::StatusOr<vision::SE3> robot = vision::ParsePoseVectorFile(*text);
+    if (!robot.ok()) {
+      return Failed(absl::InvalidArgumentError(
+          absl::StrCat(f.pose.string(), ": ", std::string(robot.status().message()))));
+    }
+    absl::StatusOr<std::string> image = ReadFile(f.image.string());
+    if (!image.ok()) return Failed(image.status());
+    rv1::HandEyeStation& station = *request.add_stations();
+    PoseToProto(*robot, *station.mutable_base_from_gripper());
+    *station.mutable_image()->mutable_encoded()->mutable_data() = *std::move(image);
+  }
+  Progress(absl::StrCat("calibrating from ", files->size(), " stations..."));
+  absl::StatusOr<rv1::CalibrateHandEyeResponse> response = session.client.CalibrateHandEye(request);
+  if (!response.ok()) return Failed(response.status());
+  if (session.json) {
+    PrintJson(*response);
+    return 0;
+  }
+  const rv1::Pose& x = response->transform();
+  std::printf("%s (p = R p_camera + t), %u of %zu stations, residual %.3f deg / %.2f mm\n",
+              response->frame().c_str(), response->stations_used(), files->size(),
+              response->residual_rotation_deg(), response->residual_translation_m() * 1000);
+  for (int r = 0; r < 3; ++r) {
+    std::printf("  %10.6f %10.6f %10.6f   %10.6f\n", x.rotation(3 * r), x.rotation(3 * r + 1),
+                x.rotation(3 * r + 2), x.translation(r));
+  }
+  for (int i = 0; i < response->stations_size(); ++i) {
+    const rv1::HandEyeStationResult& s = response->stations(i);
+    if (s.used()) {
+      std::printf("  station %d (%s): %.3f deg, %.2f mm, target %.2f px\n", (*files)[i].number,
+                  (*files)[i].image.filename().c_str(), s.residual_rotation_deg(),
+                  s.residual_translation_m() * 1000, s.target_rms_px());
+    } else {
+      std::printf("  station %d (%s): skipped: %s\n", (*files)[i].number,
+                  (*files)[i].image.filename().c_str(), s.skipped_reason().c_str());
+    }
+  }
+  return 0;
+}
+
 int List(const Session& session, const std::vector<std::string>& argv) {
   if (!argv.empty()) return Usage("list takes no arguments");
   // Every page, printed as one response.
@@ -693,6 +825,7 @@ int main(int argc, char** argv) {
   if (command == "recognize") return Recognize(session, rest);
   if (command == "pose") return Pose(session, rest);
   if (command == "track") return Track(session, rest);
+  if (command == "calibrate-handeye") return CalibrateHandEye(session, rest);
   if (command == "list") return List(session, rest);
   if (command == "get") return Get(session, rest);
   if (command == "delete") return Delete(session, rest);

@@ -113,6 +113,11 @@ absl::StatusOr<rv1::DeleteObjectResponse> RecognitionClient::DeleteObject(
   return Call<rv1::DeleteObjectResponse>(&rv1::Recognition::Stub::DeleteObject, request);
 }
 
+absl::StatusOr<rv1::CalibrateHandEyeResponse> RecognitionClient::CalibrateHandEye(
+    const rv1::CalibrateHandEyeRequest& request) const {
+  return Call<rv1::CalibrateHandEyeResponse>(&rv1::Recognition::Stub::CalibrateHandEye, request);
+}
+
 absl::StatusOr<bool> RecognitionClient::Serving() const {
   const auto health = grpc::health::v1::Health::NewStub(channel_);
   grpc::ClientContext context;

@@ -69,6 +69,8 @@ class RecognitionClient {
       const recognition::v1::GetObjectRequest& request) const;
   absl::StatusOr<recognition::v1::DeleteObjectResponse> DeleteObject(
       const recognition::v1::DeleteObjectRequest& request) const;
+  absl::StatusOr<recognition::v1::CalibrateHandEyeResponse> CalibrateHandEye(
+      const recognition::v1::CalibrateHandEyeRequest& request) const;
 
   // Opens a TrackStream. It has no deadline: it lasts until Finish or the server ends it.
   std::unique_ptr<TrackStreamCall> OpenTrackStream() const;

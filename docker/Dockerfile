@@ -39,6 +39,7 @@ RUN apt-get update \
       libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 libsqlite3-0 \
       libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
       libopencv-features2d406 libopencv-flann406 libopencv-calib3d406 libopencv-videoio406 \
+      libopencv-contrib406 \
       libpcl-common1.13 libpcl-io1.13 libvtk9.1 \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system recognition \

@@ -3,6 +3,9 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+#include <Eigen/LU>
+
 #include "absl/strings/str_cat.h"
 
 namespace server {
@@ -20,6 +23,27 @@ absl::StatusOr<vision::PinholeCamera> CameraFromProto(
         absl::StrCat(field, ": ", std::string(camera.status().message())));
   }
   return camera;
+}
+
+absl::StatusOr<vision::SE3> PoseFromProto(const recognition::v1::Pose& pose,
+                                          absl::string_view field) {
+  if (pose.rotation_size() != 9 || pose.translation_size() != 3) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": 9 rotation and 3 translation values, got ", pose.rotation_size(),
+                     " and ", pose.translation_size()));
+  }
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
+  for (int i = 0; i < 3; ++i) t(i) = pose.translation(i);
+  if (!r.allFinite() || !t.allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat(field, " must be finite"));
+  }
+  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 ||
+      r.determinant() < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ".rotation is not a rotation matrix"));
+  }
+  return vision::SE3(vision::NearestRotation(r), t);
 }
 
 }  // namespace server

@@ -17,6 +17,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/grpc_status.h"
+#include "server/hand_eye_calibration.h"
 #include "server/model_cache.h"
 #include "server/planar_family.h"
 #include "server/shape_family.h"
@@ -288,6 +289,23 @@ grpc::Status RecognitionService::DeleteObject(grpc::ServerContext* context,
                                               const rv1::DeleteObjectRequest* request,
                                               rv1::DeleteObjectResponse* response) {
   return Run(options_.log_rpcs, "DeleteObject", [&] { return Delete(*request, *response); });
+}
+
+// Needs no store: the calibration is computed and returned, nothing is kept.
+grpc::Status RecognitionService::CalibrateHandEye(grpc::ServerContext* context,
+                                                  const rv1::CalibrateHandEyeRequest* request,
+                                                  rv1::CalibrateHandEyeResponse* response) {
+  return Run(options_.log_rpcs, "CalibrateHandEye", [&] {
+    const CallStop stop(context);
+    absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
+    if (!ticket.ok()) return ticket.status();
+    const Clock::time_point start = Clock::now();
+    const absl::Status status =
+        server::CalibrateHandEye(*request, options_.limits.max_image_pixels, stop, *response);
+    if (absl::IsCancelled(status)) return stop.Status();
+    response->set_calibrate_ms(MsSince(start));
+    return status;
+  });
 }
 
 absl::Status RecognitionService::Learn(grpc::ServerContext* context,

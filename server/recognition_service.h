@@ -70,6 +70,9 @@ class RecognitionService final : public recognition::v1::Recognition::Service {
   grpc::Status DeleteObject(grpc::ServerContext* context,
                             const recognition::v1::DeleteObjectRequest* request,
                             recognition::v1::DeleteObjectResponse* response) override;
+  grpc::Status CalibrateHandEye(grpc::ServerContext* context,
+                                const recognition::v1::CalibrateHandEyeRequest* request,
+                                recognition::v1::CalibrateHandEyeResponse* response) override;
 
  private:
   absl::StatusOr<std::shared_ptr<store::ModelStore>> Store() const;

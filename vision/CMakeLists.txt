@@ -40,3 +40,13 @@ target_include_directories(recognition_vision_shape PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(recognition_vision_shape
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE ${PCL_LIBRARIES})
+
+# Hand-eye calibration and the calibration targets it sees (Denzler et al. section 2).
+add_library(recognition_vision_calibration STATIC
+  calibration/hand_eye.cc
+  calibration/calibration_target.cc
+  calibration/station_files.cc)
+target_include_directories(recognition_vision_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(recognition_vision_calibration
+  PUBLIC recognition_vision opencv_core Eigen3::Eigen absl::status absl::statusor
+  PRIVATE opencv_imgproc opencv_calib3d opencv_aruco absl::strings absl::str_format)

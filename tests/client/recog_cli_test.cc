@@ -312,3 +312,51 @@ TEST_F(RecogCliTest, GetAndDelete) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(RecogCliTest, CalibrateHandEyeUsageAndContractKeys) {
+  for (const std::string args :
+       {"calibrate-handeye", "calibrate-handeye --poses p --images p",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --board 9x6",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --board 9by6 --square 0.02",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --board 9x6 --square 0.02 "
+        "--apriltag 0.05",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --apriltag big",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --apriltag 0.05 --square 1",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --board 9x6 --square 0.02 "
+        "--method best",
+        "calibrate-handeye --poses p --images p --intrinsics k.xml --board 9x6 --square 0.02 x"}) {
+    const Outcome run = Recog(Server() + " " + args);
+    EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
+    EXPECT_TRUE(run.out.empty()) << args;
+  }
+
+  RECOG_REQUIRE_FILE(dir, testdata::Shared("calib/handeye_eye_in_hand"));
+  const Outcome run =
+      Recog(Server() + " --json calibrate-handeye --poses " + dir + " --images " + dir +
+            " --intrinsics " + dir + "/franka_camera.xml --board 9x6 --square 0.0236");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Struct answer = ParseJson(run.out);
+  for (const char* key : {"transform", "frame", "stations_used", "residual_rotation_deg",
+                          "residual_translation_m"}) {
+    EXPECT_TRUE(Has(answer, key)) << key << " in " << run.out;
+  }
+  const Struct& transform = answer.fields().at("transform").struct_value();
+  EXPECT_EQ(transform.fields().at("rotation").list_value().values_size(), 9);
+  ASSERT_EQ(transform.fields().at("translation").list_value().values_size(), 3);
+  // ViSP's published eMc has t = (0.0577, -0.0339, -0.0423) m.
+  EXPECT_NEAR(transform.fields().at("translation").list_value().values(0).number_value(), 0.0577,
+              0.001);
+  EXPECT_EQ(answer.fields().at("frame").string_value(), "gripper_from_camera");
+  EXPECT_EQ(answer.fields().at("stations_used").number_value(), 8);
+
+  const Outcome missing = Recog(Server() + " calibrate-handeye --poses " + dir + "/nope --images " +
+                                dir + " --intrinsics " + dir +
+                                "/franka_camera.xml --board 9x6 --square 0.0236");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("NOT_FOUND"), std::string::npos) << missing.err;
+}
+
+}  // namespace
