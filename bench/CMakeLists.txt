@@ -50,11 +50,21 @@ target_link_libraries(recog_bench_track
   PRIVATE recognition_service recognition_store recognition_proto gRPC::grpc++ opencv_imgproc
           opencv_imgcodecs opencv_calib3d opencv_rapid absl::strings absl::str_format)
 
+# The contour suite: a synthetic moving blob with exact masks, static-camera videos, a picture.
+add_library(recog_bench_snake STATIC
+  snake_scenes.cc
+  snake_runner.cc)
+target_include_directories(recog_bench_snake PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(recog_bench_snake
+  PUBLIC opencv_core absl::status absl::statusor
+  PRIVATE recognition_vision_contour recog_bench_planar opencv_imgproc opencv_imgcodecs
+          opencv_videoio absl::strings absl::str_format)
+
 add_executable(recog-bench recog_bench_main.cc)
 target_compile_definitions(recog-bench PRIVATE
   RECOG_SURFACE_MATCHING_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}/../surface_matching/data")
 target_link_libraries(recog-bench PRIVATE recog_bench_planar recog_bench_ppf recog_bench_track
-  opencv_core)
+  recog_bench_snake opencv_core)
 
 add_executable(recog-microbench planar_microbench.cc)
 target_link_libraries(recog-microbench PRIVATE

@@ -15,6 +15,7 @@
 #include "bench/planar_runner.h"
 #include "bench/ppf_runner.h"
 #include "bench/repeatability.h"
+#include "bench/snake_runner.h"
 #include "bench/track_runner.h"
 
 namespace {
@@ -29,6 +30,17 @@ constexpr std::string_view kUsage =
     "       recog-bench track [--json FILE] [--dataset DIR]... [--shared-data DIR] [--quick]\n"
     "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
     "                         [--seed N]\n"
+    "       recog-bench snake [--json FILE] [--quick] [--shared-data DIR] [--picture FILE]\n"
+    "                         [--seed N]\n"
+    "\n"
+    "snake: the attention module and contour tracker of Denzler et al. section 4\n"
+    "(vision::ContourTracker, default options: 128x128, greedy snake; and the Kass snake)\n"
+    "on a synthetic moving blob (640x480, exact masks: contour IoU per frame, ms per frame\n"
+    "at 640x480 and at 128x128, one thread), then speed and what is tracked on\n"
+    "tracking/motion/video.avi and opencv-doc vtest.avi (no ground truth; skipped if absent).\n"
+    "  --picture FILE      a PNG strip of 4 tracked frames per video, the contour drawn\n"
+    "  --quick             one timing run, the first 100 frames of each video\n"
+    "  --seed N            of the synthetic sequence (default 1; the defaults were tuned on 2)\n"
     "\n"
     "track: our edge tracker (vision::TrackSession, default options) from the first frame's\n"
     "ground truth (ours) and from our recogniser's pose (ours_from_recognition: the face\n"
@@ -272,6 +284,40 @@ int RunTrack(const std::vector<std::string_view>& args) {
                    bench::TrackBenchJson(*result, figures.has_value() ? &*figures : nullptr));
 }
 
+int RunSnake(const std::vector<std::string_view>& args, const std::string& command) {
+  bench::SnakeBenchOptions options;
+  std::string json_path;
+  std::string shared = DefaultSharedData();
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--quick") {
+      options.quick = true;
+    } else if (a == "--json" || a == "--shared-data" || a == "--picture" || a == "--seed") {
+      if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
+      const std::string v(args[++i]);
+      if (a == "--json") json_path = v;
+      if (a == "--shared-data") shared = v;
+      if (a == "--picture") options.picture = v;
+      if (a == "--seed") options.seed = std::atoi(v.c_str());
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+  options.videos = {shared + "/tracking/motion/video.avi",
+                    std::string(RECOG_OPENCV_DOC_DATA_DIR) + "/vtest.avi"};
+  absl::StatusOr<bench::SnakeBenchResult> result = bench::RunSnakeBench(options, std::cerr);
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  bench::PrintSnakeTable(*result, std::cout);
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, bench::SnakeJson(*result, command));
+}
+
 }  // namespace
 
 int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::string& command) {
@@ -324,6 +370,7 @@ int main(int argc, char** argv) {
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
   if (args[0] == "ppf") return RunPpf({args.begin() + 1, args.end()}, command);
   if (args[0] == "track") return RunTrack({args.begin() + 1, args.end()});
+  if (args[0] == "snake") return RunSnake({args.begin() + 1, args.end()}, command);
   if (args[0] == "repeatability") {
     return RunRepeatabilitySuite({args.begin() + 1, args.end()}, command);
   }

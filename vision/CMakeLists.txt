@@ -40,3 +40,12 @@ target_include_directories(recognition_vision_shape PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(recognition_vision_shape
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE ${PCL_LIBRARIES})
+
+# Attention by difference images and active-contour tracking (Denzler et al., section 4).
+add_library(recognition_vision_contour STATIC
+  contour/attention.cc
+  contour/snake.cc)
+target_include_directories(recognition_vision_contour PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(recognition_vision_contour
+  PUBLIC recognition_vision opencv_core absl::status absl::statusor
+  PRIVATE opencv_imgproc)

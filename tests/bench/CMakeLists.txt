@@ -1,3 +1,4 @@
 recog_add_test(ppf_scenes_test ppf_scenes_test.cc LIBS recog_bench_ppf)
 recog_add_test(track_scenes_test track_scenes_test.cc LIBS recog_bench_track opencv_imgproc)
 recog_add_test(track_dataset_test track_dataset_test.cc LIBS recog_bench_track)
+recog_add_test(snake_scenes_test snake_scenes_test.cc LIBS recog_bench_snake opencv_imgproc)

@@ -23,3 +23,6 @@ target_include_directories(ppf_matcher_test PRIVATE ${PCL_INCLUDE_DIRS})
 recog_add_test(cad_model_test tracking/cad_model_test.cc LIBS recognition_vision_tracking)
 recog_add_test(edge_tracker_test tracking/edge_tracker_test.cc
   LIBS recognition_vision_tracking opencv_imgproc opencv_imgcodecs)
+recog_add_test(attention_test contour/attention_test.cc
+  LIBS recognition_vision_contour opencv_imgproc)
+recog_add_test(snake_test contour/snake_test.cc LIBS recognition_vision_contour opencv_imgproc)
