@@ -50,3 +50,12 @@ target_include_directories(recognition_vision_calibration PUBLIC ${CMAKE_CURRENT
 target_link_libraries(recognition_vision_calibration
   PUBLIC recognition_vision opencv_core Eigen3::Eigen absl::status absl::statusor
   PRIVATE opencv_imgproc opencv_calib3d opencv_aruco absl::strings absl::str_format)
+
+# Attention by difference images and active-contour tracking (Denzler et al., section 4).
+add_library(recognition_vision_contour STATIC
+  contour/attention.cc
+  contour/snake.cc)
+target_include_directories(recognition_vision_contour PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(recognition_vision_contour
+  PUBLIC recognition_vision opencv_core absl::status absl::statusor
+  PRIVATE opencv_imgproc)

@@ -29,3 +29,6 @@ recog_add_test(calibration_target_test calibration/calibration_target_test.cc
   LIBS recognition_vision_calibration opencv_imgproc opencv_aruco)
 recog_add_test(station_files_test calibration/station_files_test.cc
   LIBS recognition_vision_calibration)
+recog_add_test(attention_test contour/attention_test.cc
+  LIBS recognition_vision_contour opencv_imgproc)
+recog_add_test(snake_test contour/snake_test.cc LIBS recognition_vision_contour opencv_imgproc)
