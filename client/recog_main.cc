@@ -63,6 +63,9 @@ commands:
   track --object-id ID --intrinsics FILE [--version N] [--annotate OUT.mp4] VIDEO|FOLDER
                             follow a planar object learned with a CAD model through a video or
                             a folder of pictures: one line a frame (state, quality, position)
+  track --contour [--annotate OUT.mp4] VIDEO|FOLDER
+                            follow whatever moves before a static camera (no learned object):
+                            its contour and region each frame
   calibrate-handeye --poses DIR --images DIR --intrinsics FILE
        (--board COLSxROWS --square M | --apriltag SIZE_M [--tag-id N])
        [--eye-to-hand] [--method tsai|park|daniilidis]
@@ -505,34 +508,45 @@ int Pose(const Session& session, const std::vector<std::string>& argv) {
 
 int Track(const Session& session, const std::vector<std::string>& argv) {
   absl::StatusOr<cli::Args> args = cli::ParseArgs(
-      argv, {.with_value = {"object-id", "intrinsics", "version", "annotate"}});
+      argv, {.with_value = {"object-id", "intrinsics", "version", "annotate"},
+             .switches = {"contour"}});
   if (!args.ok()) return Usage(args.status().message());
   const std::optional<std::string> id = args->Last("object-id");
   const std::optional<std::string> intrinsics = args->Last("intrinsics");
-  if (!id.has_value() || !intrinsics.has_value() || args->operands.size() != 1) {
-    return Usage("track needs --object-id ID, --intrinsics FILE and one VIDEO or FOLDER");
+  const bool contour = args->switches.contains("contour");
+  if (contour && (id.has_value() || intrinsics.has_value() || args->Last("version"))) {
+    return Usage("track --contour follows whatever moves: no --object-id, --intrinsics or --version");
+  }
+  if ((!contour && (!id.has_value() || !intrinsics.has_value())) || args->operands.size() != 1) {
+    return Usage("track needs --object-id ID and --intrinsics FILE (or --contour) and one VIDEO or "
+                 "FOLDER");
   }
   const std::optional<std::string> annotate = args->Last("annotate");
   if (annotate.has_value() && !absl::EndsWith(absl::AsciiStrToLower(*annotate), ".mp4")) {
     return Usage("--annotate writes an .mp4 video");
   }
   rv1::TrackRequest first;
-  first.set_object_id(*id);
-  if (std::optional<std::string> version = args->Last("version")) {
-    uint32_t n = 0;
-    if (!absl::SimpleAtoi(*version, &n) || n == 0) {
-      return Usage(absl::StrCat("--version: a version number >= 1, not ", *version));
+  if (contour) {
+    first.set_mode(rv1::TRACK_MODE_CONTOUR);
+  } else {
+    first.set_object_id(*id);
+    if (std::optional<std::string> version = args->Last("version")) {
+      uint32_t n = 0;
+      if (!absl::SimpleAtoi(*version, &n) || n == 0) {
+        return Usage(absl::StrCat("--version: a version number >= 1, not ", *version));
+      }
+      first.set_version(n);
     }
-    first.set_version(n);
+    absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
+    if (!k.ok()) return Failed(k.status());
+    *first.mutable_intrinsics() = *std::move(k);
   }
-  absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
-  if (!k.ok()) return Failed(k.status());
-  *first.mutable_intrinsics() = *std::move(k);
   const std::string& path = args->operands[0];
   absl::StatusOr<std::unique_ptr<cli::FrameSource>> frames = cli::FrameSource::Open(path);
   if (!frames.ok()) return Failed(frames.status());
 
-  Progress(absl::StrCat("tracking object ", *id, " through ", path, "..."));
+  Progress(contour ? absl::StrCat("following what moves through ", path, "...")
+                   : absl::StrCat("tracking object ", *id, " through ", path, "..."));
   std::unique_ptr<client::TrackStreamCall> call = session.client.OpenTrackStream();
   int sent = 0, tracked = 0;
   for (rv1::TrackRequest request = first;; request = rv1::TrackRequest()) {
@@ -546,7 +560,7 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
     if (answer->tracked()) ++tracked;
     if (session.json) {
       rv1::TrackResponse line = *answer;
-      line.clear_contour();  // one line a frame; the contour goes to --annotate
+      line.clear_contour();  // one line a frame; the model's edges go to --annotate
       PrintJson(line);
     } else {
       const std::string state = absl::AsciiStrToLower(
@@ -554,7 +568,11 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
       std::printf("frame %-5llu %-12s quality %.2f",
                   static_cast<unsigned long long>(answer->frame_id()), state.c_str(),
                   answer->quality());
-      if (answer->tracked()) {
+      if (answer->tracked() && contour) {
+        const rv1::Region& r = answer->region();
+        std::printf("  region %.0fx%.0f at (%.0f, %.0f), %d vertices", r.width(), r.height(),
+                    r.x(), r.y(), answer->polygon_size());
+      } else if (answer->tracked()) {
         std::printf("  t = (%.4f, %.4f, %.4f) m", answer->pose().translation(0),
                     answer->pose().translation(1), answer->pose().translation(2));
       }

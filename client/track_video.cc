@@ -92,6 +92,17 @@ absl::Status FrameSource::Annotate(const rv1::TrackResponse& answer, const std::
     const rv1::Point2& b = answer.contour(i + 1);
     cv::line(drawn, cv::Point2d(a.x(), a.y()), cv::Point2d(b.x(), b.y()), colour, 2, cv::LINE_AA);
   }
+  // Contour mode: the closed polygon and its region.
+  for (int i = 0; i < answer.polygon_size(); ++i) {
+    const rv1::Point2& a = answer.polygon(i);
+    const rv1::Point2& b = answer.polygon((i + 1) % answer.polygon_size());
+    cv::line(drawn, cv::Point2d(a.x(), a.y()), cv::Point2d(b.x(), b.y()), colour, 2, cv::LINE_AA);
+  }
+  if (answer.has_region()) {
+    const rv1::Region& r = answer.region();
+    cv::rectangle(drawn, cv::Rect2d(r.x(), r.y(), r.width(), r.height()), cv::Scalar(230, 160, 40),
+                  1, cv::LINE_AA);
+  }
   const std::string state = absl::AsciiStrToLower(
       rv1::TrackState_Name(answer.state()).substr(std::string("TRACK_STATE_").size()));
   const std::string label = absl::StrFormat(

@@ -2,6 +2,7 @@
 add_library(recognition_service STATIC
   admission_gate.cc
   camera_input.cc
+  contour_tracker.cc
   grpc_status.cc
   hand_eye_calibration.cc
   image_input.cc
@@ -16,7 +17,8 @@ add_library(recognition_service STATIC
 target_include_directories(recognition_service PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(recognition_service
   PUBLIC recognition_proto recognition_store gRPC::grpc++ Eigen3::Eigen absl::status absl::statusor
-  PRIVATE recognition_vision recognition_vision_calibration recognition_vision_shape
+  PRIVATE recognition_vision recognition_vision_calibration recognition_vision_contour
+    recognition_vision_shape
     recognition_vision_tracking gRPC::grpc++_reflection absl::strings absl::str_format)
 
 add_executable(recognition-server main.cc)

@@ -17,6 +17,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/string_view.h"
 #include "server/grpc_status.h"
+#include "server/contour_tracker.h"
 #include "server/hand_eye_calibration.h"
 #include "server/model_cache.h"
 #include "server/planar_family.h"
@@ -250,6 +251,16 @@ grpc::Status RecognitionService::TrackStream(
 absl::Status RecognitionService::Track(grpc::ServerContext* context, TrackServerStream& stream) {
   rv1::TrackRequest first;
   if (!stream.Read(&first)) return absl::OkStatus();  // closed before it began
+  if (first.mode() == rv1::TRACK_MODE_CONTOUR) {
+    absl::StatusOr<std::unique_ptr<FrameTracker>> tracker =
+        StartContourTracking(first, options_.limits.max_image_pixels);
+    if (!tracker.ok()) return tracker.status();
+    const CallStop stop(context);
+    const absl::Status status =
+        ServeTrackStream(*context, stream, std::move(first), **tracker, *gate_, stop);
+    if (absl::IsCancelled(status) && stop()) return stop.Status();
+    return status;
+  }
   if (first.object_id().empty()) {
     return absl::InvalidArgumentError("object_id is required in the first message");
   }

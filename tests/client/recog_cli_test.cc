@@ -359,4 +359,19 @@ TEST_F(RecogCliTest, CalibrateHandEyeUsageAndContractKeys) {
   EXPECT_NE(missing.err.find("NOT_FOUND"), std::string::npos) << missing.err;
 }
 
+TEST_F(RecogCliTest, TrackContourFollowsWhatMoves) {
+  for (const std::string args : {"track --contour --object-id 1 v.mp4",
+                                 "track --contour --intrinsics k.xml v.mp4", "track --contour"}) {
+    const Outcome run = Recog(Server() + " " + args);
+    EXPECT_EQ(run.exit_code, 2) << "recog " << args << "\n" << run.err;
+  }
+  RECOG_REQUIRE_FILE(video, testdata::Shared("tracking/motion/video.avi"));
+  const std::string out = (dir_ / "contours.mp4").string();
+  const Outcome run = Recog(Server() + " track --contour --annotate " + out + " " + video);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("tracking"), std::string::npos);
+  EXPECT_NE(run.out.find("region"), std::string::npos);
+  EXPECT_GT(std::filesystem::file_size(out), 10000u);
+}
+
 }  // namespace

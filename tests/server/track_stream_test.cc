@@ -227,3 +227,54 @@ TEST_F(TrackStreamTest, CancellingEndsTheStream) {
 }
 
 }  // namespace
+
+namespace {
+
+// A dark disc of radius 30 moving 4 px a frame to the right over a still, lightly textured
+// background: the contour mode must find it and follow it with no learned object.
+TEST_F(TrackStreamTest, ContourModeFollowsAMovingDisc) {
+  const cv::Mat background = testing_server::NoiseImage(320, 240, 7);
+  cv::Mat smooth;
+  cv::GaussianBlur(background, smooth, cv::Size(0, 0), 3);
+  smooth = smooth / 4 + 150;  // a calm, bright background
+  grpc::ClientContext context;
+  auto stream = stub_->TrackStream(&context);
+  rv1::TrackResponse last;
+  int tracked = 0;
+  cv::Point centre;
+  for (int i = 0; i < 12; ++i) {
+    cv::Mat frame = smooth.clone();
+    centre = cv::Point(100 + 4 * i, 120);
+    cv::circle(frame, centre, 30, cv::Scalar(40), cv::FILLED, cv::LINE_AA);
+    rv1::TrackRequest request = FrameMessage(i + 1, EncodePng(frame));
+    if (i == 0) request.set_mode(rv1::TRACK_MODE_CONTOUR);
+    ASSERT_TRUE(stream->Write(request));
+    ASSERT_TRUE(stream->Read(&last));
+    EXPECT_EQ(last.frame_id(), static_cast<uint64_t>(i + 1));
+    tracked += last.tracked() ? 1 : 0;
+  }
+  stream->WritesDone();
+  const grpc::Status status = stream->Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_GE(tracked, 9);
+  ASSERT_TRUE(last.tracked());
+  ASSERT_GE(last.polygon_size(), 8);
+  double x = 0, y = 0;
+  for (const rv1::Point2& p : last.polygon()) x += p.x(), y += p.y();
+  EXPECT_NEAR(x / last.polygon_size(), centre.x, 5);
+  EXPECT_NEAR(y / last.polygon_size(), centre.y, 5);
+  EXPECT_NEAR(last.region().width(), 60, 10);
+  EXPECT_GT(last.quality(), 0.5);
+}
+
+TEST_F(TrackStreamTest, ContourModeTakesNoObject) {
+  rv1::TrackRequest first;
+  first.set_mode(rv1::TRACK_MODE_CONTOUR);
+  first.set_object_id("1");
+  const grpc::Status status = OpenAndClose(first);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("mode CONTOUR"), std::string::npos)
+      << status.error_message();
+}
+
+}  // namespace
