@@ -50,11 +50,20 @@ target_link_libraries(recog_bench_track
   PRIVATE recognition_service recognition_store recognition_proto gRPC::grpc++ opencv_imgproc
           opencv_imgcodecs opencv_calib3d opencv_rapid absl::strings absl::str_format)
 
+# The views suite: Denzler et al.'s EM-learned point-feature models on rendered synthetic objects.
+add_library(recog_bench_em STATIC
+  views_scenes.cc
+  em_runner.cc)
+target_include_directories(recog_bench_em PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(recog_bench_em
+  PUBLIC recognition_vision_views opencv_core Eigen3::Eigen absl::status absl::statusor
+  PRIVATE recog_bench_planar opencv_imgproc absl::str_format)
+
 add_executable(recog-bench recog_bench_main.cc)
 target_compile_definitions(recog-bench PRIVATE
   RECOG_SURFACE_MATCHING_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}/../surface_matching/data")
 target_link_libraries(recog-bench PRIVATE recog_bench_planar recog_bench_ppf recog_bench_track
-  opencv_core)
+  recog_bench_em opencv_core)
 
 add_executable(recog-microbench planar_microbench.cc)
 target_link_libraries(recog-microbench PRIVATE

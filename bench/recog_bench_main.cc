@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "bench/em_runner.h"
 #include "bench/planar_report.h"
 #include "bench/planar_runner.h"
 #include "bench/ppf_runner.h"
@@ -29,6 +30,17 @@ constexpr std::string_view kUsage =
     "       recog-bench track [--json FILE] [--dataset DIR]... [--shared-data DIR] [--quick]\n"
     "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
     "                         [--seed N]\n"
+    "       recog-bench em [--json FILE] [--quick] [--seed N]\n"
+    "\n"
+    "em: Denzler et al.'s statistical 3D models (vision/views/, default options) on synthetic\n"
+    "objects of 3D point features in a 0.2 m cube, 640x480 renders (f 500, 0.6 m, 1 px\n"
+    "position noise, 50 % background points): detector localisation; 3D feature error of\n"
+    "15-feature objects learned from 40 views (detected and exact points) and against the\n"
+    "number of views (5-50, exact points); classification and pose among 5 objects (15-30\n"
+    "features) on images of each and of background only, the decision threshold tuned on\n"
+    "seeds 1000 + N, reported on seeds N; one thread.\n"
+    "  --quick             2 objects a learning figure, 3 test images per object\n"
+    "  --seed N            test seed (default 1)\n"
     "\n"
     "track: our edge tracker (vision::TrackSession, default options) from the first frame's\n"
     "ground truth (ours) and from our recogniser's pose (ours_from_recognition: the face\n"
@@ -272,6 +284,39 @@ int RunTrack(const std::vector<std::string_view>& args) {
                    bench::TrackBenchJson(*result, figures.has_value() ? &*figures : nullptr));
 }
 
+int RunEm(const std::vector<std::string_view>& args, const std::string& command) {
+  bench::EmBenchOptions options;
+  std::string json_path;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--quick") {
+      options.quick = true;
+    } else if (a == "--json" || a == "--seed") {
+      if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
+      const std::string v(args[++i]);
+      if (a == "--json") json_path = v;
+      if (a == "--seed") {
+        char* end = nullptr;
+        options.seed = std::strtoull(v.c_str(), &end, 10);
+        if (end == v.c_str() || *end != '\0') return Usage("--seed: a non-negative integer");
+      }
+    } else {
+      return Usage("unknown argument " + std::string(a));
+    }
+  }
+  absl::StatusOr<bench::EmBenchResult> result = bench::RunEmBench(options, std::cerr);
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  bench::PrintEmTable(*result, std::cout);
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, bench::EmJson(*result, command));
+}
+
 }  // namespace
 
 int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::string& command) {
@@ -324,6 +369,7 @@ int main(int argc, char** argv) {
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
   if (args[0] == "ppf") return RunPpf({args.begin() + 1, args.end()}, command);
   if (args[0] == "track") return RunTrack({args.begin() + 1, args.end()});
+  if (args[0] == "em") return RunEm({args.begin() + 1, args.end()}, command);
   if (args[0] == "repeatability") {
     return RunRepeatabilitySuite({args.begin() + 1, args.end()}, command);
   }

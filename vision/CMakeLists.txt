@@ -40,3 +40,14 @@ target_include_directories(recognition_vision_shape PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(recognition_vision_shape
   PUBLIC Eigen3::Eigen absl::status absl::statusor
   PRIVATE ${PCL_LIBRARIES})
+
+# Statistical 3D object models learned from posed views by EM (Denzler et al., IROS 1994).
+add_library(recognition_vision_views STATIC
+  views/views_model.cc
+  views/point_features.cc
+  views/em_learning.cc
+  views/views_matcher.cc)
+target_include_directories(recognition_vision_views PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(recognition_vision_views
+  PUBLIC recognition_vision opencv_core Eigen3::Eigen absl::status absl::statusor
+  PRIVATE opencv_imgproc absl::strings)

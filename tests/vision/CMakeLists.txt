@@ -23,3 +23,8 @@ target_include_directories(ppf_matcher_test PRIVATE ${PCL_INCLUDE_DIRS})
 recog_add_test(cad_model_test tracking/cad_model_test.cc LIBS recognition_vision_tracking)
 recog_add_test(edge_tracker_test tracking/edge_tracker_test.cc
   LIBS recognition_vision_tracking opencv_imgproc opencv_imgcodecs)
+recog_add_test(views_model_test views/views_model_test.cc LIBS recognition_vision_views)
+recog_add_test(point_features_test views/point_features_test.cc
+  LIBS recognition_vision_views opencv_core)
+recog_add_test(em_learning_test views/em_learning_test.cc LIBS recognition_vision_views)
+recog_add_test(views_matcher_test views/views_matcher_test.cc LIBS recognition_vision_views)
