@@ -32,3 +32,8 @@ recog_add_test(station_files_test calibration/station_files_test.cc
 recog_add_test(attention_test contour/attention_test.cc
   LIBS recognition_vision_contour opencv_imgproc)
 recog_add_test(snake_test contour/snake_test.cc LIBS recognition_vision_contour opencv_imgproc)
+recog_add_test(views_model_test views/views_model_test.cc LIBS recognition_vision_views)
+recog_add_test(point_features_test views/point_features_test.cc
+  LIBS recognition_vision_views opencv_core)
+recog_add_test(em_learning_test views/em_learning_test.cc LIBS recognition_vision_views)
+recog_add_test(views_matcher_test views/views_matcher_test.cc LIBS recognition_vision_views)
