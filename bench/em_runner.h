@@ -43,7 +43,11 @@ struct EmBenchResult {
   std::vector<FeatureFigures> views_curve;  // exact points, 5 .. 50 views
   // Classification among 5 objects (15-30 features) learned from 40 rendered views each; test
   // images of each object and of background only, detected points.
-  double decision_threshold = 0;  // chosen on the tuning seeds
+  double decision_threshold = 0;  // the library's default (ViewsMatchOptions)
+  double tuned_threshold = 0;     // the best on the tuning seeds (the default was chosen so)
+  // Tuning images: the best score of any model on each background-only image, and the true
+  // model's score on each image of an object: how far apart the two populations lie.
+  std::vector<double> tuning_absent_scores, tuning_present_scores;
   int present_images = 0, absent_images = 0;
   double classification_accuracy = 0;  // all test images: right object present, or none
   double present_accuracy = 0, absent_accuracy = 0;

@@ -48,8 +48,13 @@ commands:
                             top-right, bottom-right and bottom-left corners
   learn --name NAME --mesh FILE [--units m|mm] [--object-id ID]
                             learn a 3D object from a mesh or point cloud (PLY, OBJ, STL, PCD)
-  recognize [--annotate OUT.png] [--pipeline paper|default] [--object-id ID]... IMAGE
-                            find catalogue objects in IMAGE (--object-id: only those)
+  learn --name NAME --views DIR --intrinsics FILE [--object-id ID]
+                            learn a 3D object's statistical model (EM) from pictures *_N.png of
+                            it with their camera_from_object poses *_N.yaml (ViSP vpPoseVector)
+  recognize [--annotate OUT.png] [--pipeline paper|default] [--intrinsics FILE]
+            [--object-id ID]... IMAGE
+                            find catalogue objects in IMAGE (--object-id: only those);
+                            --intrinsics adds planar poses and is needed for views objects
   recognize --cloud FILE [--units m|mm] [--annotate OUT.ply] [--object-id ID]...
                             find 3D catalogue objects and their poses in a PLY or PCD scene
                             (camera frame); --annotate writes the scene with the models placed
@@ -58,8 +63,8 @@ commands:
                             the 6D pose of every instance of one 3D object
   pose --object-id ID --intrinsics FILE [--version N] [--max-instances N]
        [--annotate OUT.png] IMAGE
-                            the 6D pose of every instance of one planar object; FILE is the
-                            camera's OpenCV YAML/XML calibration or ViSP XML
+                            the 6D pose of every instance of one planar or views object; FILE
+                            is the camera's OpenCV YAML/XML calibration or ViSP XML
   track --object-id ID --intrinsics FILE [--version N] [--annotate OUT.mp4] VIDEO|FOLDER
                             follow a planar object learned with a CAD model through a video or
                             a folder of pictures: one line a frame (state, quality, position)
@@ -128,6 +133,24 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
   bytes << in.rdbuf();
   if (in.bad()) return absl::DataLossError(absl::StrCat("cannot read ", path));
   return std::move(bytes).str();
+}
+
+// The intrinsics of a camera file (OpenCV YAML/XML or ViSP XML) as the API carries them.
+absl::StatusOr<rv1::CameraIntrinsics> ReadIntrinsics(const std::string& path) {
+  absl::StatusOr<std::string> bytes = ReadFile(path);
+  if (!bytes.ok()) return bytes.status();
+  absl::StatusOr<vision::CameraFile> file = vision::ParseCameraFile(*bytes);
+  if (!file.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": ", std::string(file.status().message())));
+  }
+  rv1::CameraIntrinsics k;
+  k.set_fx(file->fx);
+  k.set_fy(file->fy);
+  k.set_cx(file->cx);
+  k.set_cy(file->cy);
+  for (double d : file->distortion) k.add_distortion(d);
+  return k;
 }
 
 // The 3D file format its extension names.
@@ -215,10 +238,47 @@ int SendLearn(const Session& session, const rv1::LearnObjectRequest& request,
   return 0;
 }
 
+void PoseToProto(const vision::SE3& pose, rv1::Pose& out) {
+  for (int i = 0; i < 9; ++i) out.add_rotation(pose.rotation()(i / 3, i % 3));
+  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
+}
+
+// learn --views DIR --intrinsics FILE: every picture *_N.png of DIR with its camera_from_object
+// pose *_N.yaml (ViSP's vpPoseVector, cMo).
+int LearnViews(const Session& session, const cli::Args& args, const std::string& dir,
+               rv1::LearnObjectRequest& request) {
+  for (const char* other : {"width-m", "mesh", "cad", "face", "units"}) {
+    if (args.Last(other).has_value()) return Usage(absl::StrCat("--", other, " is not for --views"));
+  }
+  if (!args.operands.empty()) return Usage("learn --views DIR takes no IMAGE");
+  const std::optional<std::string> intrinsics = args.Last("intrinsics");
+  if (!intrinsics.has_value()) return Usage("learn --views needs --intrinsics FILE");
+  absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
+  if (!k.ok()) return Failed(k.status());
+  absl::StatusOr<std::vector<vision::StationFiles>> files = vision::FindStationFiles(dir, dir);
+  if (!files.ok()) return Failed(files.status());
+  for (const vision::StationFiles& f : *files) {
+    absl::StatusOr<std::string> text = ReadFile(f.pose.string());
+    if (!text.ok()) return Failed(text.status());
+    absl::StatusOr<vision::SE3> pose = vision::ParsePoseVectorFile(*text);
+    if (!pose.ok()) {
+      return Failed(absl::InvalidArgumentError(
+          absl::StrCat(f.pose.string(), ": ", std::string(pose.status().message()))));
+    }
+    absl::StatusOr<std::string> image = ReadFile(f.image.string());
+    if (!image.ok()) return Failed(image.status());
+    rv1::PosedView& view = *request.mutable_views()->add_views();
+    PoseToProto(*pose, *view.mutable_camera_from_object());
+    *view.mutable_image()->mutable_encoded()->mutable_data() = *std::move(image);
+    *view.mutable_intrinsics() = *k;
+  }
+  return SendLearn(session, request, dir);
+}
+
 int Learn(const Session& session, const std::vector<std::string>& argv) {
   absl::StatusOr<cli::Args> args =
       cli::ParseArgs(argv, {.with_value = {"name", "width-m", "object-id", "mesh", "units", "cad",
-                                           "face"}});
+                                           "face", "views", "intrinsics"}});
   if (!args.ok()) return Usage(args.status().message());
   const std::optional<std::string> width = args->Last("width-m");
   const std::optional<std::string> mesh = args->Last("mesh");
@@ -226,6 +286,10 @@ int Learn(const Session& session, const std::vector<std::string>& argv) {
   request.set_name(args->Last("name").value_or(""));
   request.set_object_id(args->Last("object-id").value_or(""));
   if (request.name().empty() && request.object_id().empty()) return Usage("learn needs --name");
+  if (const std::optional<std::string> views = args->Last("views")) {
+    return LearnViews(session, *args, *views, request);
+  }
+  if (args->Last("intrinsics").has_value()) return Usage("--intrinsics goes with --views");
   if (mesh.has_value()) {
     if (width.has_value()) return Usage("--width-m is for images; a --mesh has its own size");
     if (args->Last("cad").has_value()) return Usage("--cad is for pictures; a --mesh is its own");
@@ -367,7 +431,7 @@ int RecognizeCloud(const Session& session, const cli::Args& args, rv1::Recognize
 
 int Recognize(const Session& session, const std::vector<std::string>& argv) {
   absl::StatusOr<cli::Args> args = cli::ParseArgs(
-      argv, {.with_value = {"annotate", "pipeline", "object-id", "cloud", "units"}});
+      argv, {.with_value = {"annotate", "pipeline", "object-id", "cloud", "units", "intrinsics"}});
   if (!args.ok()) return Usage(args.status().message());
   rv1::RecognizeRequest request;
   if (auto ids = args->values.find("object-id"); ids != args->values.end()) {
@@ -376,6 +440,11 @@ int Recognize(const Session& session, const std::vector<std::string>& argv) {
   if (args->Last("cloud").has_value()) return RecognizeCloud(session, *args, request);
   if (args->Last("units").has_value()) return Usage("--units goes with --cloud");
   if (args->operands.size() != 1) return Usage("recognize needs exactly one IMAGE (or --cloud)");
+  if (std::optional<std::string> intrinsics = args->Last("intrinsics")) {
+    absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
+    if (!k.ok()) return Failed(k.status());
+    *request.mutable_intrinsics() = *std::move(k);
+  }
   const std::string pipeline = args->Last("pipeline").value_or("default");
   if (pipeline == "paper") {
     request.set_planar_pipeline(rv1::PLANAR_PIPELINE_PAPER);
@@ -394,24 +463,6 @@ int Recognize(const Session& session, const std::vector<std::string>& argv) {
     if (!annotate.has_value()) return absl::OkStatus();
     return cli::WriteAnnotated(*image, response, *annotate);
   });
-}
-
-// The intrinsics of a camera file (OpenCV YAML/XML or ViSP XML) as the API carries them.
-absl::StatusOr<rv1::CameraIntrinsics> ReadIntrinsics(const std::string& path) {
-  absl::StatusOr<std::string> bytes = ReadFile(path);
-  if (!bytes.ok()) return bytes.status();
-  absl::StatusOr<vision::CameraFile> file = vision::ParseCameraFile(*bytes);
-  if (!file.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, ": ", std::string(file.status().message())));
-  }
-  rv1::CameraIntrinsics k;
-  k.set_fx(file->fx);
-  k.set_fy(file->fy);
-  k.set_cx(file->cx);
-  k.set_cy(file->cy);
-  for (double d : file->distortion) k.add_distortion(d);
-  return k;
 }
 
 // Prints an EstimatePose answer: every present instance, or the best rejected hypothesis.
@@ -587,11 +638,6 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
   if (sent == 0) return Failed(absl::InvalidArgumentError(absl::StrCat(path, ": no frames")));
   if (!session.json) std::printf("%d frames, %d tracked\n", sent, tracked);
   return 0;
-}
-
-void PoseToProto(const vision::SE3& pose, rv1::Pose& out) {
-  for (int i = 0; i < 9; ++i) out.add_rotation(pose.rotation()(i / 3, i % 3));
-  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
 }
 
 // --board COLSxROWS --square M or --apriltag SIZE [--tag-id N]; a usage problem otherwise.

@@ -23,6 +23,7 @@
 #include "server/planar_family.h"
 #include "server/shape_family.h"
 #include "server/track_stream.h"
+#include "server/views_family.h"
 
 namespace server {
 
@@ -182,6 +183,7 @@ std::vector<std::unique_ptr<ModelFamily>> MakeFamilies() {
   std::vector<std::unique_ptr<ModelFamily>> families;
   families.push_back(MakePlanarFamily());
   families.push_back(MakeShapeFamily());
+  families.push_back(MakeViewsFamily());
   return families;
 }
 
@@ -394,12 +396,15 @@ absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
   if (request.input_case() == rv1::RecognizeRequest::INPUT_NOT_SET) {
     return absl::InvalidArgumentError("input is required: image, cloud, depth or cloud_file");
   }
-  // One family recognises in each kind of input.
-  const ModelFamily* family = nullptr;
+  // Every family that recognises in this kind of input (an image: planar and views) runs over its
+  // own objects, and their answers are merged.
+  std::vector<const ModelFamily*> families;
   for (const std::unique_ptr<ModelFamily>& f : families_) {
-    if (f->Accepts(request.input_case())) family = f.get();
+    if (f->Accepts(request.input_case())) families.push_back(f.get());
   }
-  if (absl::Status s = family->CheckRecognize(request); !s.ok()) return s;
+  for (const ModelFamily* family : families) {
+    if (absl::Status s = family->CheckRecognize(request); !s.ok()) return s;
+  }
   absl::StatusOr<uint32_t> max_instances = MaxInstances(request.max_instances());
   if (!max_instances.ok()) return max_instances.status();
 
@@ -417,23 +422,59 @@ absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
       return absl::NotFoundError(absl::StrCat("object_ids: ", ObjectName(id), " not found"));
     }
   }
-  std::vector<store::CatalogueEntry> entries;
-  for (store::CatalogueEntry& e : *all) {
-    if (e.object.kind != family->kind() || (!wanted.empty() && !wanted.contains(e.object.id))) {
-      continue;
+  struct Work {
+    const ModelFamily* family;
+    std::vector<store::CatalogueEntry> entries;
+  };
+  std::vector<Work> work;
+  for (const ModelFamily* family : families) {
+    Work w{family, {}};
+    for (const store::CatalogueEntry& e : *all) {
+      if (e.object.kind != family->kind() || (!wanted.empty() && !wanted.contains(e.object.id))) {
+        continue;
+      }
+      if (absl::Status s = CheckMethod(*family, e); !s.ok()) return s;
+      w.entries.push_back(e);
     }
-    if (absl::Status s = CheckMethod(*family, e); !s.ok()) return s;
-    entries.push_back(std::move(e));
+    if (!w.entries.empty()) work.push_back(std::move(w));
   }
+  // With nothing to look for, the first family still reads the input, so bad input is refused.
+  if (work.empty()) work.push_back({families.front(), {}});
 
   const CallStop stop(context);
   absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
   if (!ticket.ok()) return ticket.status();
   const Clock::time_point start = Clock::now();
   const FamilyCall call{**store, *cache_, options_.limits, stop};
-  const absl::Status status = family->Recognize(call, entries, request, *max_instances, response);
-  if (absl::IsCancelled(status)) return stop.Status();
-  if (!status.ok()) return status;
+  if (work.size() == 1) {
+    const absl::Status status =
+        work[0].family->Recognize(call, work[0].entries, request, *max_instances, response);
+    if (absl::IsCancelled(status)) return stop.Status();
+    if (!status.ok()) return status;
+  } else {
+    // Present detections of every family first (best first), then the absent ones; timings add.
+    std::vector<rv1::Detection> present, absent;
+    rv1::Timings& timings = *response.mutable_timings();
+    for (const Work& w : work) {
+      rv1::RecognizeResponse part;
+      const absl::Status status = w.family->Recognize(call, w.entries, request, *max_instances, part);
+      if (absl::IsCancelled(status)) return stop.Status();
+      if (!status.ok()) return status;
+      for (rv1::Detection& d : *part.mutable_detections()) {
+        (d.present() ? present : absent).push_back(std::move(d));
+      }
+      timings.set_decode_ms(timings.decode_ms() + part.timings().decode_ms());
+      timings.set_features_ms(timings.features_ms() + part.timings().features_ms());
+      timings.set_match_ms(timings.match_ms() + part.timings().match_ms());
+      timings.set_verify_ms(timings.verify_ms() + part.timings().verify_ms());
+    }
+    std::stable_sort(present.begin(), present.end(),
+                     [](const rv1::Detection& a, const rv1::Detection& b) {
+                       return a.score() > b.score();
+                     });
+    for (rv1::Detection& d : present) *response.add_detections() = std::move(d);
+    for (rv1::Detection& d : absent) *response.add_detections() = std::move(d);
+  }
   response.mutable_timings()->set_total_ms(MsSince(start));
   return absl::OkStatus();
 }

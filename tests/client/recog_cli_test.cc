@@ -15,6 +15,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "absl/strings/str_format.h"
+#include "bench/views_scenes.h"
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
 
@@ -372,6 +374,58 @@ TEST_F(RecogCliTest, TrackContourFollowsWhatMoves) {
   EXPECT_NE(run.out.find("tracking"), std::string::npos);
   EXPECT_NE(run.out.find("region"), std::string::npos);
   EXPECT_GT(std::filesystem::file_size(out), 10000u);
+}
+
+// Denzler et al.'s statistical models through the CLI: learned from a folder of posed pictures,
+// recognised and posed in a new one.
+TEST_F(RecogCliTest, ViewsObjectLearnedRecognisedAndPosed) {
+  const bench::ViewsSceneOptions options;
+  const vision::PinholeCamera camera = bench::ViewsCamera(options);
+  const std::string k = WriteFile(
+      "camera.yml", absl::StrFormat("%%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n"
+                                    "  cols: 3\n  dt: d\n  data: [%.17g, 0, %.17g, 0, %.17g, %.17g, "
+                                    "0, 0, 1]\n",
+                                    camera.fx(), camera.cx(), camera.fy(), camera.cy()));
+  const bench::ViewsObject object = bench::RandomViewsObject(15, 0.2, 51);
+  std::filesystem::create_directories(dir_ / "views");
+  int n = 0;
+  for (const bench::ViewsScene& s : bench::RenderViews(&object, 40, options, 52)) {
+    ++n;
+    const Eigen::Vector3d t = s.camera_from_object.translation();
+    const Eigen::Vector3d r = vision::LogSO3(s.camera_from_object.rotation());
+    WriteFile(absl::StrCat("views/blob_cMo_", n, ".yaml"),
+              absl::StrFormat("rows: 6\ncols: 1\ndata:\n  - [%.17g]\n  - [%.17g]\n  - [%.17g]\n"
+                              "  - [%.17g]\n  - [%.17g]\n  - [%.17g]\n",
+                              t.x(), t.y(), t.z(), r.x(), r.y(), r.z()));
+    WriteFile(absl::StrCat("views/blob_image-", n, ".png"), testing_server::EncodePng(s.image));
+  }
+  const Outcome learned = Recog(Server() + " --json learn --name blob --views " +
+                                (dir_ / "views").string() + " --intrinsics " + k);
+  ASSERT_EQ(learned.exit_code, 0) << learned.err;
+  const std::string id =
+      ParseJson(learned.out).fields().at("object").struct_value().fields().at("id").string_value();
+
+  const bench::ViewsScene seen = bench::RenderViews(&object, 1, options, 53).front();
+  const std::string image = WriteFile("new.png", testing_server::EncodePng(seen.image));
+  const Outcome found = Recog(Server() + " --json recognize --intrinsics " + k + " " + image);
+  ASSERT_EQ(found.exit_code, 0) << found.err;
+  const Struct detection =
+      ParseJson(found.out).fields().at("detections").list_value().values(0).struct_value();
+  EXPECT_TRUE(detection.fields().at("present").bool_value()) << found.out;
+  EXPECT_TRUE(Has(detection, "pose"));
+
+  const Outcome posed =
+      Recog(Server() + " --json pose --object-id " + id + " --intrinsics " + k + " " + image);
+  ASSERT_EQ(posed.exit_code, 0) << posed.err;
+  const Struct pose = ParseJson(posed.out).fields().at("detection").struct_value();
+  const auto& t = pose.fields().at("pose").struct_value().fields().at("translation").list_value();
+  EXPECT_NEAR(t.values(2).number_value(), seen.camera_from_object.translation().z(), 0.02);
+
+  for (const std::string args : {"learn --name b --views d", "learn --name b --views d --intrinsics "
+                                 "k.yml x.png", "learn --name b --views d --intrinsics k.yml "
+                                 "--width-m 0.1", "learn --name b --intrinsics k.yml x.png"}) {
+    EXPECT_EQ(Recog(Server() + " " + args).exit_code, 2) << args;
+  }
 }
 
 }  // namespace

@@ -16,3 +16,5 @@ recog_add_test(server_track_stream_test track_stream_test.cc
   LIBS recognition_test_server opencv_imgproc opencv_imgcodecs)
 recog_add_test(server_hand_eye_calibration_test hand_eye_calibration_test.cc
   LIBS recognition_test_server recog_bench_handeye recognition_vision_calibration gRPC::grpc++)
+recog_add_test(server_views_family_test views_family_test.cc
+  LIBS recognition_test_server recog_bench_em gRPC::grpc++)

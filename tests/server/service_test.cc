@@ -280,16 +280,6 @@ TEST_F(ServiceTest, InvalidArgumentNamesTheField) {
   EXPECT_NE(Learn(request, &response).error_message().find("planar.width_m"), std::string::npos);
 }
 
-TEST_F(ServiceTest, LearnViewsIsUnimplemented) {
-  rv1::LearnObjectRequest views;
-  views.set_name("bracket");
-  views.mutable_views()->add_views();
-  rv1::LearnObjectResponse response;
-  grpc::Status status = Learn(views, &response);
-  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED);
-  EXPECT_NE(status.error_message().find("views"), std::string::npos);
-}
-
 // --- Recognize
 // -------------------------------------------------------------------------------------
 

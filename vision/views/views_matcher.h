@@ -38,8 +38,10 @@ struct ViewsMatchOptions {
   double annealing_decay = 0.75;
   int max_refine_iterations = 40;
   // Log-likelihood ratio (nats) against the background-only hypothesis at and above which the model
-  // is present; chosen on the tuning seeds of recog-bench em (docs/results.md).
-  double decision_threshold = 40;
+  // is present: the middle of the widest gap above the background on recog-bench em's tuning seeds
+  // (1001 on: background-only images score 19-26, object images 105-145 but for one missed pose
+  // at 27; gap 27-105, middle 66).
+  double decision_threshold = 66;
 };
 
 struct ViewsDetection {
