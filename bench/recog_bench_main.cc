@@ -150,6 +150,20 @@ int WriteJson(const std::string& path, const std::string& json) {
   return 0;
 }
 
+// Prints a suite's table and writes its JSON if a path is given; the exit status: 0, or 1 with a
+// message when the suite or the file fails.
+template <typename Result, typename Print, typename Json>
+int Report(const absl::StatusOr<Result>& result, Print print, const std::string& json_path,
+           Json json) {
+  if (!result.ok()) {
+    std::cerr << "recog-bench: " << result.status() << "\n";
+    return 1;
+  }
+  print(*result, std::cout);
+  if (json_path.empty()) return 0;
+  return WriteJson(json_path, json(*result));
+}
+
 std::filesystem::path DefaultSharedData() {
   if (const char* env = std::getenv("RECOG_SHARED_DATA"); env != nullptr && *env != '\0')
     return env;
@@ -185,15 +199,10 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
     }
   }
 
-  absl::StatusOr<bench::PlanarBenchResult> result =
-      bench::RunPlanarBench(options, std::cerr, isatty(STDERR_FILENO) != 0);
-  if (!result.ok()) {
-    std::cerr << "recog-bench: " << result.status() << "\n";
-    return 1;
-  }
-  bench::PrintPlanarTable(*result, std::cout);
-  if (json_path.empty()) return 0;
-  return WriteJson(json_path, bench::PlanarJson(*result, {command, options.quick}));
+  return Report(bench::RunPlanarBench(options, std::cerr, isatty(STDERR_FILENO) != 0),
+                bench::PrintPlanarTable, json_path, [&](const bench::PlanarBenchResult& r) {
+                  return bench::PlanarJson(r, {command, options.quick});
+                });
 }
 
 int RunPpf(const std::vector<std::string_view>& args, const std::string& command) {
@@ -241,14 +250,10 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
   const int given = !options.model.empty() + !options.scene.empty() + !options.gt.empty();
   if (given != 0 && given != 3) return Usage("--model, --scene and --gt go together");
 
-  absl::StatusOr<bench::PpfBenchResult> result = bench::RunPpfBench(options, std::cerr);
-  if (!result.ok()) {
-    std::cerr << "recog-bench: " << result.status() << "\n";
-    return 1;
-  }
-  bench::PrintPpfTable(*result, std::cout);
-  if (json_path.empty()) return 0;
-  return WriteJson(json_path, bench::PpfJson(*result, command, options.quick));
+  return Report(bench::RunPpfBench(options, std::cerr), bench::PrintPpfTable, json_path,
+                [&](const bench::PpfBenchResult& r) {
+                  return bench::PpfJson(r, command, options.quick);
+                });
 }
 
 int RunTrack(const std::vector<std::string_view>& args) {
@@ -331,14 +336,8 @@ int RunSnake(const std::vector<std::string_view>& args, const std::string& comma
   }
   options.videos = {shared + "/tracking/motion/video.avi",
                     std::string(RECOG_OPENCV_DOC_DATA_DIR) + "/vtest.avi"};
-  absl::StatusOr<bench::SnakeBenchResult> result = bench::RunSnakeBench(options, std::cerr);
-  if (!result.ok()) {
-    std::cerr << "recog-bench: " << result.status() << "\n";
-    return 1;
-  }
-  bench::PrintSnakeTable(*result, std::cout);
-  if (json_path.empty()) return 0;
-  return WriteJson(json_path, bench::SnakeJson(*result, command));
+  return Report(bench::RunSnakeBench(options, std::cerr), bench::PrintSnakeTable, json_path,
+                [&](const bench::SnakeBenchResult& r) { return bench::SnakeJson(r, command); });
 }
 
 }  // namespace
@@ -365,15 +364,10 @@ int RunRepeatabilitySuite(const std::vector<std::string_view>& args, const std::
       return Usage("unknown argument " + std::string(a));
     }
   }
-  absl::StatusOr<std::vector<bench::RepeatabilityRow>> rows =
-      bench::RunRepeatability(options, std::cerr);
-  if (!rows.ok()) {
-    std::cerr << "recog-bench: " << rows.status() << "\n";
-    return 1;
-  }
-  bench::PrintRepeatabilityTable(*rows, std::cout);
-  if (json_path.empty()) return 0;
-  return WriteJson(json_path, bench::RepeatabilityJson(*rows, command));
+  return Report(bench::RunRepeatability(options, std::cerr), bench::PrintRepeatabilityTable,
+                json_path, [&](const std::vector<bench::RepeatabilityRow>& rows) {
+                  return bench::RepeatabilityJson(rows, command);
+                });
 }
 
 int RunHandEye(const std::vector<std::string_view>& args, const std::string& command) {
@@ -398,14 +392,8 @@ int RunHandEye(const std::vector<std::string_view>& args, const std::string& com
       return Usage("unknown argument " + std::string(a));
     }
   }
-  absl::StatusOr<bench::HandEyeBenchResult> result = bench::RunHandEyeBench(options, std::cerr);
-  if (!result.ok()) {
-    std::cerr << "recog-bench: " << result.status() << "\n";
-    return 1;
-  }
-  bench::PrintHandEyeTable(*result, std::cout);
-  if (json_path.empty()) return 0;
-  return WriteJson(json_path, bench::HandEyeJson(*result, command));
+  return Report(bench::RunHandEyeBench(options, std::cerr), bench::PrintHandEyeTable, json_path,
+                [&](const bench::HandEyeBenchResult& r) { return bench::HandEyeJson(r, command); });
 }
 
 int RunEm(const std::vector<std::string_view>& args, const std::string& command) {
@@ -431,14 +419,8 @@ int RunEm(const std::vector<std::string_view>& args, const std::string& command)
       return Usage("unknown argument " + std::string(a));
     }
   }
-  absl::StatusOr<bench::EmBenchResult> result = bench::RunEmBench(options, std::cerr);
-  if (!result.ok()) {
-    std::cerr << "recog-bench: " << result.status() << "\n";
-    return 1;
-  }
-  bench::PrintEmTable(*result, std::cout);
-  if (json_path.empty()) return 0;
-  return WriteJson(json_path, bench::EmJson(*result, command));
+  return Report(bench::RunEmBench(options, std::cerr), bench::PrintEmTable, json_path,
+                [&](const bench::EmBenchResult& r) { return bench::EmJson(r, command); });
 }
 
 int main(int argc, char** argv) {

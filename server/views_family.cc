@@ -102,11 +102,20 @@ absl::StatusOr<std::shared_ptr<const vision::ViewsModel>> Model(const FamilyCall
                                          vision::DecodeViewsModel, ModelBytes);
 }
 
-absl::Status NeedsIntrinsics(bool has_intrinsics) {
-  if (has_intrinsics) return absl::OkStatus();
-  return absl::InvalidArgumentError(
-      "intrinsics is required: views models are matched through the camera's projection (set "
-      "object_ids to planar objects only to recognise without it)");
+// The points of a Recognize or EstimatePose request's image, timed as features_ms.
+template <typename Request>
+absl::StatusOr<ImagePoints> QueryPoints(const Request& request, const InputLimits& limits,
+                                        rv1::Timings& timings) {
+  if (!request.has_intrinsics()) {
+    return absl::InvalidArgumentError(
+        "intrinsics is required: views models are matched through the camera's projection (set "
+        "object_ids to planar objects only to recognise without it)");
+  }
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<ImagePoints> seen = PointsOf(request.image(), "image", request.intrinsics(),
+                                              "intrinsics", limits.max_image_pixels);
+  timings.set_features_ms(MsSince(start));
+  return seen;
 }
 
 class ViewsFamily final : public ModelFamily {
@@ -186,15 +195,11 @@ class ViewsFamily final : public ModelFamily {
   absl::Status Recognize(const FamilyCall& call, const std::vector<store::CatalogueEntry>& entries,
                          const rv1::RecognizeRequest& request, uint32_t max_instances,
                          rv1::RecognizeResponse& response) const override {
-    if (absl::Status s = NeedsIntrinsics(request.has_intrinsics()); !s.ok()) return s;
     rv1::Timings& timings = *response.mutable_timings();
-    Clock::time_point start = Clock::now();
-    absl::StatusOr<ImagePoints> seen = PointsOf(request.image(), "image", request.intrinsics(),
-                                                "intrinsics", call.limits.max_image_pixels);
+    absl::StatusOr<ImagePoints> seen = QueryPoints(request, call.limits, timings);
     if (!seen.ok()) return seen.status();
-    timings.set_features_ms(MsSince(start));
 
-    start = Clock::now();
+    const Clock::time_point start = Clock::now();
     std::vector<std::shared_ptr<const vision::ViewsModel>> models;
     std::vector<const store::CatalogueEntry*> kept;
     for (const store::CatalogueEntry& e : entries) {
@@ -232,17 +237,13 @@ class ViewsFamily final : public ModelFamily {
     if (!request.has_image()) {
       return absl::InvalidArgumentError("views objects are posed in an image, not a 3D input");
     }
-    if (absl::Status s = NeedsIntrinsics(request.has_intrinsics()); !s.ok()) return s;
     rv1::Timings& timings = *response.mutable_timings();
-    Clock::time_point start = Clock::now();
-    absl::StatusOr<ImagePoints> seen = PointsOf(request.image(), "image", request.intrinsics(),
-                                                "intrinsics", call.limits.max_image_pixels);
+    absl::StatusOr<ImagePoints> seen = QueryPoints(request, call.limits, timings);
     if (!seen.ok()) return seen.status();
-    timings.set_features_ms(MsSince(start));
     absl::StatusOr<std::shared_ptr<const vision::ViewsModel>> model = Model(call, entry);
     if (!model.ok()) return model.status();
     if (*model == nullptr) return absl::NotFoundError("deleted meanwhile");
-    start = Clock::now();
+    const Clock::time_point start = Clock::now();
     absl::StatusOr<vision::ViewsDetection> found =
         vision::MatchViewsModel(**model, seen->camera, seen->points, {}, call.stop);
     if (!found.ok()) return found.status();

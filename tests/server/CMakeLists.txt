@@ -2,7 +2,7 @@
 add_library(recognition_test_server STATIC test_server.cc)
 target_include_directories(recognition_test_server PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(recognition_test_server
-  PUBLIC recognition_service recognition_store opencv_core
+  PUBLIC recognition_service recognition_store recognition_vision opencv_core
   PRIVATE opencv_imgproc opencv_imgcodecs absl::strings)
 
 recog_add_test(server_admission_gate_test admission_gate_test.cc LIBS recognition_service)

@@ -15,25 +15,15 @@ namespace {
 
 namespace rv1 = recognition::v1;
 using ::testing::HasSubstr;
-
-void ToProto(const vision::SE3& pose, rv1::Pose& out) {
-  for (int i = 0; i < 9; ++i) out.add_rotation(pose.rotation()(i / 3, i % 3));
-  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
-}
-
-vision::SE3 FromProto(const rv1::Pose& pose) {
-  Eigen::Matrix3d r;
-  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
-  return vision::SE3(vision::NearestRotation(r),
-                     Eigen::Vector3d(pose.translation(0), pose.translation(1), pose.translation(2)));
-}
+using testing_server::PoseFromProto;
+using testing_server::PoseToProto;
 
 rv1::CalibrateHandEyeRequest PosesRequest(const bench::HandEyeSet& set) {
   rv1::CalibrateHandEyeRequest request;
   for (const vision::HandEyeStation& s : set.stations) {
     rv1::HandEyeStation& station = *request.add_stations();
-    ToProto(s.base_from_gripper, *station.mutable_base_from_gripper());
-    ToProto(s.camera_from_target, *station.mutable_camera_from_target());
+    PoseToProto(s.base_from_gripper, *station.mutable_base_from_gripper());
+    PoseToProto(s.camera_from_target, *station.mutable_camera_from_target());
   }
   return request;
 }
@@ -77,8 +67,8 @@ TEST_F(CalibrateHandEyeTest, SolvesBothSetupsFromPoses) {
     const grpc::Status status = Call(request, &response);
     ASSERT_TRUE(status.ok()) << status.error_message();
     EXPECT_EQ(response.frame(), in_hand ? "gripper_from_camera" : "base_from_camera");
-    EXPECT_LT((FromProto(response.transform()).Matrix() - set.truth.Matrix()).norm(), 1e-9);
-    EXPECT_LT((FromProto(response.target()).Matrix() - set.target.Matrix()).norm(), 1e-9);
+    EXPECT_LT((PoseFromProto(response.transform()).Matrix() - set.truth.Matrix()).norm(), 1e-9);
+    EXPECT_LT((PoseFromProto(response.target()).Matrix() - set.target.Matrix()).norm(), 1e-9);
     EXPECT_EQ(response.stations_used(), 6u);
     ASSERT_EQ(response.stations_size(), 6);
     EXPECT_TRUE(response.stations(5).used());
@@ -136,7 +126,7 @@ TEST_F(CalibrateHandEyeTest, FrankaPicturesGiveViSPsTransform) {
         vision::ParsePoseVectorFile(testing_server::ReadFile(f.pose.string()));
     ASSERT_TRUE(robot.ok()) << robot.status();
     rv1::HandEyeStation& station = *request.add_stations();
-    ToProto(*robot, *station.mutable_base_from_gripper());
+    PoseToProto(*robot, *station.mutable_base_from_gripper());
     *station.mutable_image()->mutable_encoded()->mutable_data() =
         testing_server::ReadFile(f.image.string());
   }
@@ -162,7 +152,7 @@ TEST_F(CalibrateHandEyeTest, FrankaPicturesGiveViSPsTransform) {
   absl::StatusOr<vision::SE3> reference =
       bench::LoadReferenceTransform(dir + "/reference_eMc_visp_doc.txt");
   ASSERT_TRUE(reference.ok()) << reference.status();
-  const vision::SE3 answer = FromProto(response.transform());
+  const vision::SE3 answer = PoseFromProto(response.transform());
   EXPECT_LT(vision::RotationDistanceDeg(answer.rotation(), reference->rotation()), 0.1);
   EXPECT_LT((answer.translation() - reference->translation()).norm(), 0.001);
 }

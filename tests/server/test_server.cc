@@ -106,6 +106,18 @@ cv::Mat NoiseImage(int width, int height, uint64_t seed) {
   return image;
 }
 
+void PoseToProto(const vision::SE3& pose, recognition::v1::Pose& out) {
+  for (int i = 0; i < 9; ++i) out.add_rotation(pose.rotation()(i / 3, i % 3));
+  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
+}
+
+vision::SE3 PoseFromProto(const recognition::v1::Pose& pose) {
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
+  return vision::SE3(vision::NearestRotation(r),
+                     Eigen::Vector3d(pose.translation(0), pose.translation(1), pose.translation(2)));
+}
+
 std::string EncodePng(const cv::Mat& image) {
   std::vector<uchar> bytes;
   cv::imencode(".png", image, bytes);

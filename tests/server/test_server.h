@@ -13,6 +13,7 @@
 #include "absl/status/statusor.h"
 #include "recognition/v1/recognition.grpc.pb.h"
 #include "server/server.h"
+#include "vision/geometry/se3.h"
 
 namespace testing_server {
 
@@ -45,6 +46,10 @@ cv::Mat TexturedImage(int width, int height, uint64_t seed);
 
 // Uniform noise, the same for the same seed.
 cv::Mat NoiseImage(int width, int height, uint64_t seed);
+
+// `pose` as the API carries it (row-major), and back (the rotation made exactly orthonormal).
+void PoseToProto(const vision::SE3& pose, recognition::v1::Pose& out);
+vision::SE3 PoseFromProto(const recognition::v1::Pose& pose);
 
 // PNG bytes of `image`.
 std::string EncodePng(const cv::Mat& image);

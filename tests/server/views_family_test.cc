@@ -14,11 +14,7 @@ namespace {
 
 namespace rv1 = recognition::v1;
 using ::testing::HasSubstr;
-
-void ToProto(const vision::SE3& pose, rv1::Pose& out) {
-  for (int i = 0; i < 9; ++i) out.add_rotation(pose.rotation()(i / 3, i % 3));
-  for (int i = 0; i < 3; ++i) out.add_translation(pose.translation()(i));
-}
+using testing_server::PoseToProto;
 
 rv1::CameraIntrinsics Intrinsics(const vision::PinholeCamera& camera) {
   rv1::CameraIntrinsics k;
@@ -47,7 +43,7 @@ class ViewsFamilyTest : public ::testing::Test {
     for (const bench::ViewsScene& s : bench::RenderViews(&object_, views, scene_, 42)) {
       rv1::PosedView& v = *request.mutable_views()->add_views();
       *v.mutable_image()->mutable_encoded()->mutable_data() = testing_server::EncodePng(s.image);
-      ToProto(s.camera_from_object, *v.mutable_camera_from_object());
+      PoseToProto(s.camera_from_object, *v.mutable_camera_from_object());
       *v.mutable_intrinsics() = camera_;
     }
     return request;
