@@ -29,16 +29,8 @@ Eigen::Vector3d RandomDirection(std::mt19937_64& rng) {
 // object's centre moved `offset` (normalised image units) off the optical axis.
 vision::SE3 Camera(const Eigen::Vector3d& d, double roll, double distance,
                    const Eigen::Vector2d& offset) {
-  const Eigen::Vector3d z = -d;
-  const Eigen::Vector3d up =
-      std::abs(z.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
-  const Eigen::Vector3d x = up.cross(z).normalized();
-  Eigen::Matrix3d r;
-  r.row(0) = x;
-  r.row(1) = z.cross(x);
-  r.row(2) = z;
-  r = Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix() * r;
-  return vision::SE3(r, distance * Eigen::Vector3d(offset.x(), offset.y(), 1));
+  return vision::SE3(vision::LookAtRotation(d, roll),
+                     distance * Eigen::Vector3d(offset.x(), offset.y(), 1));
 }
 
 void DrawMark(cv::Mat& image, const Eigen::Vector2d& at, double angle, double contrast) {

@@ -248,7 +248,9 @@ void PoseToProto(const vision::SE3& pose, rv1::Pose& out) {
 int LearnViews(const Session& session, const cli::Args& args, const std::string& dir,
                rv1::LearnObjectRequest& request) {
   for (const char* other : {"width-m", "mesh", "cad", "face", "units"}) {
-    if (args.Last(other).has_value()) return Usage(absl::StrCat("--", other, " is not for --views"));
+    if (args.Last(other).has_value()) {
+      return Usage(absl::StrCat("--", other, " is not for --views"));
+    }
   }
   if (!args.operands.empty()) return Usage("learn --views DIR takes no IMAGE");
   const std::optional<std::string> intrinsics = args.Last("intrinsics");
@@ -566,7 +568,8 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
   const std::optional<std::string> intrinsics = args->Last("intrinsics");
   const bool contour = args->switches.contains("contour");
   if (contour && (id.has_value() || intrinsics.has_value() || args->Last("version"))) {
-    return Usage("track --contour follows whatever moves: no --object-id, --intrinsics or --version");
+    return Usage(
+        "track --contour follows whatever moves: no --object-id, --intrinsics or --version");
   }
   if ((!contour && (!id.has_value() || !intrinsics.has_value())) || args->operands.size() != 1) {
     return Usage("track needs --object-id ID and --intrinsics FILE (or --contour) and one VIDEO or "
@@ -670,7 +673,8 @@ absl::StatusOr<rv1::CalibrationTarget> TargetOf(const cli::Args& args) {
   double size = 0;
   int32_t n = -1;
   if (!absl::SimpleAtod(*tag, &size)) {
-    return absl::InvalidArgumentError(absl::StrCat("--apriltag: the tag's side in metres, not ", *tag));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--apriltag: the tag's side in metres, not ", *tag));
   }
   if (id.has_value() && !absl::SimpleAtoi(*id, &n)) {
     return absl::InvalidArgumentError(absl::StrCat("--tag-id: a tag number, not ", *id));
@@ -708,7 +712,8 @@ int CalibrateHandEye(const Session& session, const std::vector<std::string>& arg
     return Usage(absl::StrCat("--method: tsai, park or daniilidis, not ", method));
   }
   const bool eye_to_hand = args->switches.contains("eye-to-hand");
-  request.set_setup(eye_to_hand ? rv1::HAND_EYE_SETUP_EYE_TO_HAND : rv1::HAND_EYE_SETUP_EYE_IN_HAND);
+  request.set_setup(eye_to_hand ? rv1::HAND_EYE_SETUP_EYE_TO_HAND
+                                : rv1::HAND_EYE_SETUP_EYE_IN_HAND);
 
   absl::StatusOr<rv1::CameraIntrinsics> k = ReadIntrinsics(*intrinsics);
   if (!k.ok()) return Failed(k.status());

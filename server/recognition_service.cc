@@ -457,7 +457,8 @@ absl::Status RecognitionService::RecognizeInput(grpc::ServerContext* context,
     rv1::Timings& timings = *response.mutable_timings();
     for (const Work& w : work) {
       rv1::RecognizeResponse part;
-      const absl::Status status = w.family->Recognize(call, w.entries, request, *max_instances, part);
+      const absl::Status status =
+          w.family->Recognize(call, w.entries, request, *max_instances, part);
       if (absl::IsCancelled(status)) return stop.Status();
       if (!status.ok()) return status;
       for (rv1::Detection& d : *part.mutable_detections()) {

@@ -96,8 +96,8 @@ size_t ModelBytes(const vision::ViewsModel& model) {
   return sizeof(model) + model.features.size() * sizeof(vision::ViewsFeature);
 }
 
-absl::StatusOr<std::shared_ptr<const vision::ViewsModel>> Model(const FamilyCall& call,
-                                                                const store::CatalogueEntry& entry) {
+absl::StatusOr<std::shared_ptr<const vision::ViewsModel>> Model(
+    const FamilyCall& call, const store::CatalogueEntry& entry) {
   return CachedModel<vision::ViewsModel>(call.cache, call.store, entry, kFamily,
                                          vision::DecodeViewsModel, ModelBytes);
 }

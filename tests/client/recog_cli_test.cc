@@ -382,10 +382,10 @@ TEST_F(RecogCliTest, ViewsObjectLearnedRecognisedAndPosed) {
   const bench::ViewsSceneOptions options;
   const vision::PinholeCamera camera = bench::ViewsCamera(options);
   const std::string k = WriteFile(
-      "camera.yml", absl::StrFormat("%%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n"
-                                    "  cols: 3\n  dt: d\n  data: [%.17g, 0, %.17g, 0, %.17g, %.17g, "
-                                    "0, 0, 1]\n",
-                                    camera.fx(), camera.cx(), camera.fy(), camera.cy()));
+      "camera.yml",
+      absl::StrFormat("%%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n"
+                      "  dt: d\n  data: [%.17g, 0, %.17g, 0, %.17g, %.17g, 0, 0, 1]\n",
+                      camera.fx(), camera.cx(), camera.fy(), camera.cy()));
   const bench::ViewsObject object = bench::RandomViewsObject(15, 0.2, 51);
   std::filesystem::create_directories(dir_ / "views");
   int n = 0;
@@ -421,9 +421,10 @@ TEST_F(RecogCliTest, ViewsObjectLearnedRecognisedAndPosed) {
   const auto& t = pose.fields().at("pose").struct_value().fields().at("translation").list_value();
   EXPECT_NEAR(t.values(2).number_value(), seen.camera_from_object.translation().z(), 0.02);
 
-  for (const std::string args : {"learn --name b --views d", "learn --name b --views d --intrinsics "
-                                 "k.yml x.png", "learn --name b --views d --intrinsics k.yml "
-                                 "--width-m 0.1", "learn --name b --intrinsics k.yml x.png"}) {
+  for (const std::string args :
+       {"learn --name b --views d", "learn --name b --views d --intrinsics k.yml x.png",
+        "learn --name b --views d --intrinsics k.yml --width-m 0.1",
+        "learn --name b --intrinsics k.yml x.png"}) {
     EXPECT_EQ(Recog(Server() + " " + args).exit_code, 2) << args;
   }
 }

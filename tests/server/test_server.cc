@@ -114,8 +114,8 @@ void PoseToProto(const vision::SE3& pose, recognition::v1::Pose& out) {
 vision::SE3 PoseFromProto(const recognition::v1::Pose& pose) {
   Eigen::Matrix3d r;
   for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
-  return vision::SE3(vision::NearestRotation(r),
-                     Eigen::Vector3d(pose.translation(0), pose.translation(1), pose.translation(2)));
+  const Eigen::Vector3d t(pose.translation(0), pose.translation(1), pose.translation(2));
+  return vision::SE3(vision::NearestRotation(r), t);
 }
 
 std::string EncodePng(const cv::Mat& image) {

@@ -6,6 +6,7 @@
 #include <iterator>
 #include <numbers>
 
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -166,6 +167,18 @@ double RotationDistanceDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   const Eigen::Matrix3d relative = a.transpose() * b;
   const double radians = std::atan2(Vee(relative).norm(), (relative.trace() - 1) / 2);
   return radians * 180 / std::numbers::pi;
+}
+
+Eigen::Matrix3d LookAtRotation(const Eigen::Vector3d& d, double roll) {
+  const Eigen::Vector3d z = -d;
+  const Eigen::Vector3d up =
+      std::abs(z.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d x = up.cross(z).normalized();
+  Eigen::Matrix3d r;
+  r.row(0) = x;
+  r.row(1) = z.cross(x);
+  r.row(2) = z;
+  return ExpSO3(Eigen::Vector3d(0, 0, roll)) * r;
 }
 
 }  // namespace vision

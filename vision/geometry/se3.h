@@ -62,6 +62,11 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m);
 // Angle of R_a^T R_b in degrees, in [0, 180].
 double RotationDistanceDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);
 
+// camera_from_object rotation of a camera on the unit direction `d` from the object's origin,
+// looking at it (its z toward the origin, its x level with the object's z axis, or with x when d
+// is within 26 degrees of z), then turned by `roll` radians about its optical axis.
+Eigen::Matrix3d LookAtRotation(const Eigen::Vector3d& d, double roll);
+
 }  // namespace vision
 
 #endif  // RECOGNITION_VISION_GEOMETRY_SE3_H_

@@ -28,24 +28,6 @@ struct Hypothesis {
   bool operator>(const Hypothesis& o) const { return votes > o.votes; }
 };
 
-// Rotations of a camera looking at the origin from unit direction `d` (object frame), rolled.
-Eigen::Matrix3d LookAt(const Eigen::Vector3d& d, double roll) {
-  const Eigen::Vector3d z = -d;
-  const Eigen::Vector3d up =
-      std::abs(z.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
-  const Eigen::Vector3d x = up.cross(z).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d base;
-  base.row(0) = x;
-  base.row(1) = y;
-  base.row(2) = z;
-  Eigen::Matrix3d spin = Eigen::Matrix3d::Identity();
-  spin(0, 0) = spin(1, 1) = std::cos(roll);
-  spin(0, 1) = -std::sin(roll);
-  spin(1, 0) = std::sin(roll);
-  return spin * base;
-}
-
 struct Context {
   const ViewsModel& model;
   const PinholeCamera& camera;
@@ -178,7 +160,7 @@ absl::StatusOr<std::vector<Hypothesis>> Search(const Context& c, const StopReque
     const double rxy = std::sqrt(std::max(0.0, 1 - z * z));
     const Eigen::Vector3d d(rxy * std::cos(golden * di), rxy * std::sin(golden * di), z);
     for (int ri = 0; ri < o.roll_steps; ++ri) {
-      const Eigen::Matrix3d rotation = LookAt(d, 2 * std::numbers::pi * ri / o.roll_steps);
+      const Eigen::Matrix3d rotation = LookAtRotation(d, 2 * std::numbers::pi * ri / o.roll_steps);
       std::vector<Eigen::Vector3d> rotated;
       rotated.reserve(offsets.size());
       for (const Eigen::Vector3d& q : offsets) rotated.push_back(rotation * q);

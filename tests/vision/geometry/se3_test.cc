@@ -257,5 +257,19 @@ TEST(RotationDistanceDeg, KnownAngles) {
   EXPECT_NEAR(RotationDistanceDeg(r, r * ExpSO3(1e-9 * axis)), 1e-9 * 180 / kPi, 1e-13);
 }
 
+TEST(LookAtRotation, PointsTheOpticalAxisAtTheOriginAndRollsAboutIt) {
+  for (const Eigen::Vector3d& d :
+       {Eigen::Vector3d(1, 2, -0.5).normalized(), Eigen::Vector3d(0, 0, 1),
+        Eigen::Vector3d(0.1, 0, -1).normalized()}) {
+    const Eigen::Matrix3d r = LookAtRotation(d, 0.7);
+    EXPECT_LT(MaxAbs(r.transpose() * r - Eigen::Matrix3d::Identity()), 1e-14);
+    EXPECT_NEAR(r.determinant(), 1, 1e-14);
+    // The direction to the origin is the camera's +z.
+    EXPECT_LT((r * -d - Eigen::Vector3d::UnitZ()).norm(), 1e-14);
+    // Roll turns the image about the optical axis and nothing else.
+    EXPECT_LT(MaxAbs(LookAtRotation(d, 0.7 + 0.3) - ExpSO3(Eigen::Vector3d(0, 0, 0.3)) * r), 1e-14);
+  }
+}
+
 }  // namespace
 }  // namespace vision

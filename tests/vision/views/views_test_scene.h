@@ -36,19 +36,8 @@ inline std::vector<Eigen::Vector3d> TestObject(int n, unsigned seed) {
 inline SE3 TestPose(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   const Eigen::Vector3d d = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
-  const Eigen::Vector3d z = -d;
-  const Eigen::Vector3d up =
-      std::abs(z.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
-  const Eigen::Vector3d x = up.cross(z).normalized();
-  Eigen::Matrix3d r;
-  r.row(0) = x;
-  r.row(1) = z.cross(x);
-  r.row(2) = z;
-  r = Eigen::AngleAxisd(std::uniform_real_distribution<double>(0, 6.28)(rng),
-                        Eigen::Vector3d::UnitZ())
-          .toRotationMatrix() *
-      r;
-  return SE3(r, Eigen::Vector3d(0, 0, 0.6));
+  const double roll = std::uniform_real_distribution<double>(0, 6.28)(rng);
+  return SE3(LookAtRotation(d, roll), Eigen::Vector3d(0, 0, 0.6));
 }
 
 // The object's projections with `noise_px` Gaussian noise plus as many uniform background points
