@@ -84,24 +84,66 @@ double AxisSpreadDeg(const std::vector<Motion>& motions) {
   return std::asin(std::min(1.0, std::sqrt(std::max(0.0, eigen(1)) / eigen(2)))) / kDeg;
 }
 
+// Least squares over many rows in bounded memory: rows are gathered in blocks, and each full block
+// is folded into the upper-triangular factor R of everything so far by one more QR (of R stacked
+// on the block), which is as stable as one QR of all the rows. 1000 stations are 499,500 motions:
+// their stacked systems would take hundreds of MB.
+class StreamingQr {
+ public:
+  explicit StreamingQr(int cols) : stack_(kBlockRows + cols, cols) {}
+
+  // Appends `rows` (at most kBlockRows of them, `cols` wide).
+  void Add(const Eigen::Ref<const Eigen::MatrixXd>& rows) {
+    if (used_ + rows.rows() > stack_.rows()) Fold();
+    stack_.middleRows(used_, rows.rows()) = rows;
+    used_ += rows.rows();
+  }
+
+  // R (cols x cols, upper triangular) with R^T R = A^T A for the rows added.
+  Eigen::MatrixXd Factor() {
+    Fold();
+    Eigen::MatrixXd r = Eigen::MatrixXd::Zero(stack_.cols(), stack_.cols());
+    r.topRows(used_) = stack_.topRows(used_).triangularView<Eigen::Upper>();
+    return r;
+  }
+
+ private:
+  static constexpr Eigen::Index kBlockRows = 4096;
+
+  void Fold() {
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(stack_.topRows(used_));
+    used_ = std::min(used_, stack_.cols());
+    stack_.topRows(used_) = qr.matrixQR().topRows(used_).triangularView<Eigen::Upper>();
+  }
+
+  Eigen::MatrixXd stack_;
+  Eigen::Index used_ = 0;
+};
+
+// The least-squares x of A x = b from the factor of the augmented rows [A b] (3 unknowns).
+Eigen::Vector3d SolveAugmented(StreamingQr& rows) {
+  const Eigen::MatrixXd r = rows.Factor();
+  return r.topLeftCorner<3, 3>().triangularView<Eigen::Upper>().solve(r.block<3, 1>(0, 3));
+}
+
 // Tsai and Lenz: with P = 2 sin(theta / 2) axis, skew(P_A + P_B) P' = P_B - P_A for
 // P' = tan(theta_X / 2) axis_X (the Cayley form of R_A = R_X R_B R_X^T), least squares over all
 // motions.
 Eigen::Matrix3d TsaiRotation(const std::vector<Motion>& motions) {
-  Eigen::MatrixXd lhs(3 * motions.size(), 3);
-  Eigen::VectorXd rhs(3 * motions.size());
   auto modified_rodrigues = [](const Eigen::Matrix3d& r) -> Eigen::Vector3d {
     const Eigen::Vector3d phi = LogSO3(r);
     const double theta = phi.norm();
     return 2.0 * std::sin(theta / 2.0) / theta * phi;
   };
-  for (size_t k = 0; k < motions.size(); ++k) {
-    const Eigen::Vector3d pa = modified_rodrigues(motions[k].a.rotation());
-    const Eigen::Vector3d pb = modified_rodrigues(motions[k].b.rotation());
-    lhs.block<3, 3>(3 * k, 0) = Hat(pa + pb);
-    rhs.segment<3>(3 * k) = pb - pa;
+  StreamingQr rows(4);
+  for (const Motion& m : motions) {
+    const Eigen::Vector3d pa = modified_rodrigues(m.a.rotation());
+    const Eigen::Vector3d pb = modified_rodrigues(m.b.rotation());
+    Eigen::Matrix<double, 3, 4> row;
+    row << Hat(pa + pb), pb - pa;
+    rows.Add(row);
   }
-  const Eigen::Vector3d p_prime = lhs.colPivHouseholderQr().solve(rhs);
+  const Eigen::Vector3d p_prime = SolveAugmented(rows);
   const double norm = p_prime.norm();
   if (norm == 0) return Eigen::Matrix3d::Identity();
   return ExpSO3(2.0 * std::atan(norm) / norm * p_prime);
@@ -122,22 +164,23 @@ Eigen::Matrix3d ParkRotation(const std::vector<Motion>& motions) {
 
 // Given R_X: (R_A - I) t_X = R_X t_B - t_A, least squares.
 Eigen::Vector3d Translation(const std::vector<Motion>& motions, const Eigen::Matrix3d& rx) {
-  Eigen::MatrixXd lhs(3 * motions.size(), 3);
-  Eigen::VectorXd rhs(3 * motions.size());
-  for (size_t k = 0; k < motions.size(); ++k) {
-    lhs.block<3, 3>(3 * k, 0) = motions[k].a.rotation() - Eigen::Matrix3d::Identity();
-    rhs.segment<3>(3 * k) = rx * motions[k].b.translation() - motions[k].a.translation();
+  StreamingQr rows(4);
+  for (const Motion& m : motions) {
+    Eigen::Matrix<double, 3, 4> row;
+    row << m.a.rotation() - Eigen::Matrix3d::Identity(),
+        rx * m.b.translation() - m.a.translation();
+    rows.Add(row);
   }
-  return lhs.colPivHouseholderQr().solve(rhs);
+  return SolveAugmented(rows);
 }
 
 // Daniilidis: the dual quaternions of A and B (scalar parts made equal, as similar motions have
 // them) give 6 linear equations each in X's dual quaternion (q, q'); X is the combination of the
 // two smallest right singular vectors with |q| = 1 and q . q' = 0.
 SE3 Daniilidis(const std::vector<Motion>& motions) {
-  Eigen::MatrixXd system(6 * motions.size(), 8);
-  system.setZero();
+  StreamingQr rows(8);
   for (size_t k = 0; k < motions.size(); ++k) {
+    Eigen::Matrix<double, 6, 8> system = Eigen::Matrix<double, 6, 8>::Zero();
     Eigen::Quaterniond qa(motions[k].a.rotation()), qb(motions[k].b.rotation());
     // q and -q are one rotation; similar rotations have equal scalar parts, cos(theta / 2), so
     // both are taken >= 0.
@@ -150,15 +193,13 @@ SE3 Daniilidis(const std::vector<Motion>& motions) {
       system.block<3, 1>(row, col) = a - b;
       system.block<3, 3>(row, col + 1) = Hat(a + b);
     };
-    block(6 * k, 0, qa.vec(), qb.vec());
-    block(6 * k + 3, 0, da.vec(), db.vec());
-    block(6 * k + 3, 4, qa.vec(), qb.vec());
+    block(0, 0, qa.vec(), qb.vec());
+    block(3, 0, da.vec(), db.vec());
+    block(3, 4, qa.vec(), qb.vec());
+    rows.Add(system);
   }
-  // The null space of the tall system is that of its 8 x 8 triangular factor: QR first keeps the
-  // SVD small whatever the number of motions.
-  const Eigen::MatrixXd r =
-      system.householderQr().matrixQR().topRows<8>().triangularView<Eigen::Upper>();
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullV);
+  // The null space of the tall system is that of its 8 x 8 triangular factor.
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(rows.Factor(), Eigen::ComputeFullV);
   const Eigen::Matrix<double, 8, 1> v1 = svd.matrixV().col(6), v2 = svd.matrixV().col(7);
   const Eigen::Vector4d u1 = v1.head<4>(), w1 = v1.tail<4>(), u2 = v2.head<4>(), w2 = v2.tail<4>();
   // q . q' = 0: s^2 u1.w1 + s (u1.w2 + u2.w1) + u2.w2 = 0 with s = l1 / l2.

@@ -55,6 +55,21 @@ INSTANTIATE_TEST_SUITE_P(
                                          HandEyeMethod::kDaniilidis),
                        ::testing::Values(HandEyeSetup::kEyeInHand, HandEyeSetup::kEyeToHand)));
 
+// 200 stations: 19,900 motions, whose stacked rows the solvers fold block by block.
+TEST(HandEye, ManyStationsAreSolvedExactlyInBlocks) {
+  const Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 200, 9);
+  for (HandEyeMethod method :
+       {HandEyeMethod::kTsaiLenz, HandEyeMethod::kParkMartin, HandEyeMethod::kDaniilidis}) {
+    HandEyeOptions options;
+    options.method = method;
+    absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations, options);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_GT(result->motions_used, 19800);  // a few pairs turn by under 1 deg
+    EXPECT_LT((result->transform.Matrix() - rig.x.Matrix()).cwiseAbs().maxCoeff(), 1e-9)
+        << HandEyeMethodName(method);
+  }
+}
+
 // OpenCV 4.6's Tsai, Horaud and Daniilidis fail on this set (OpenCV issue 24871).
 TEST(HandEye, RecoversTheSyntheticGroundTruthWithEveryMethod) {
   RECOG_REQUIRE_FILE(path, testdata::Shared("calib/handeye_synthetic_gt/poses.txt"));
