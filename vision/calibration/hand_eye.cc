@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <utility>
 
 #include <Eigen/Dense>
 
@@ -15,19 +16,20 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A motion between stations i and j: A X = X B with A the gripper's (or, eye-to-hand, the base's
-// seen from the gripper) and B the camera's.
+// seen from the gripper) and B the camera's, with their rotation vectors (taken once: every check
+// and solver needs them).
 struct Motion {
   SE3 a, b;
   int i = 0, j = 0;
+  Eigen::Vector3d log_a, log_b;
 };
 
-bool IsRotation(const Eigen::Matrix3d& r) {
-  return r.allFinite() &&
+bool IsRigidMotion(const SE3& t) {
+  const Eigen::Matrix3d& r = t.rotation();
+  return r.allFinite() && t.translation().allFinite() &&
          (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= 1e-6 &&
          std::abs(r.determinant() - 1.0) <= 1e-6;
 }
-
-double AngleDeg(const Eigen::Matrix3d& r) { return LogSO3(r).norm() / kDeg; }
 
 // The fixed frame's view of the gripper per station: eye-in-hand the robot pose itself; eye-to-hand
 // its inverse, which turns the eye-to-hand chain into the eye-in-hand one (X = base_from_camera).
@@ -41,9 +43,12 @@ std::vector<Motion> MotionsOf(std::span<const HandEyeStation> stations, HandEyeS
   motions.reserve(stations.size() * (stations.size() - 1) / 2);
   for (size_t i = 0; i < stations.size(); ++i) {
     for (size_t j = i + 1; j < stations.size(); ++j) {
-      motions.push_back({Hand(stations[j], setup).Inverse() * Hand(stations[i], setup),
-                         stations[j].camera_from_target * stations[i].camera_from_target.Inverse(),
-                         static_cast<int>(i), static_cast<int>(j)});
+      Motion m{Hand(stations[j], setup).Inverse() * Hand(stations[i], setup),
+               stations[j].camera_from_target * stations[i].camera_from_target.Inverse(),
+               static_cast<int>(i), static_cast<int>(j)};
+      m.log_a = LogSO3(m.a.rotation());
+      m.log_b = LogSO3(m.b.rotation());
+      motions.push_back(std::move(m));
     }
   }
   return motions;
@@ -56,7 +61,7 @@ absl::Status CheckAngles(const std::vector<Motion>& motions, int stations, doubl
   double first_a = 0, first_b = 0;
   int count = 0;
   for (const Motion& m : motions) {
-    const double a = AngleDeg(m.a.rotation()), b = AngleDeg(m.b.rotation());
+    const double a = m.log_a.norm() / kDeg, b = m.log_b.norm() / kDeg;
     if (std::abs(a - b) <= max_mismatch) continue;
     if (first == nullptr) first = &m, first_a = a, first_b = b;
     ++count, ++mismatches[m.i], ++mismatches[m.j];
@@ -77,10 +82,11 @@ absl::Status CheckAngles(const std::vector<Motion>& motions, int stations, doubl
 double AxisSpreadDeg(const std::vector<Motion>& motions) {
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (const Motion& m : motions) {
-    const Eigen::Vector3d axis = LogSO3(m.a.rotation()).normalized();
+    const Eigen::Vector3d axis = m.log_a.normalized();
     scatter += axis * axis.transpose();
   }
-  const Eigen::Vector3d eigen = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
+  const Eigen::Vector3d eigen =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
   return std::asin(std::min(1.0, std::sqrt(std::max(0.0, eigen(1)) / eigen(2)))) / kDeg;
 }
 
@@ -130,15 +136,14 @@ Eigen::Vector3d SolveAugmented(StreamingQr& rows) {
 // P' = tan(theta_X / 2) axis_X (the Cayley form of R_A = R_X R_B R_X^T), least squares over all
 // motions.
 Eigen::Matrix3d TsaiRotation(const std::vector<Motion>& motions) {
-  auto modified_rodrigues = [](const Eigen::Matrix3d& r) -> Eigen::Vector3d {
-    const Eigen::Vector3d phi = LogSO3(r);
+  auto modified_rodrigues = [](const Eigen::Vector3d& phi) -> Eigen::Vector3d {
     const double theta = phi.norm();
     return 2.0 * std::sin(theta / 2.0) / theta * phi;
   };
   StreamingQr rows(4);
   for (const Motion& m : motions) {
-    const Eigen::Vector3d pa = modified_rodrigues(m.a.rotation());
-    const Eigen::Vector3d pb = modified_rodrigues(m.b.rotation());
+    const Eigen::Vector3d pa = modified_rodrigues(m.log_a);
+    const Eigen::Vector3d pb = modified_rodrigues(m.log_b);
     Eigen::Matrix<double, 3, 4> row;
     row << Hat(pa + pb), pb - pa;
     rows.Add(row);
@@ -154,7 +159,7 @@ Eigen::Matrix3d TsaiRotation(const std::vector<Motion>& motions) {
 Eigen::Matrix3d ParkRotation(const std::vector<Motion>& motions) {
   Eigen::Matrix3d correlation = Eigen::Matrix3d::Zero();
   for (const Motion& m : motions) {
-    correlation += LogSO3(m.a.rotation()) * LogSO3(m.b.rotation()).transpose();
+    correlation += m.log_a * m.log_b.transpose();
   }
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(correlation, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
@@ -187,8 +192,11 @@ SE3 Daniilidis(const std::vector<Motion>& motions) {
     if (qa.w() < 0) qa.coeffs() *= -1;
     if (qb.w() < 0) qb.coeffs() *= -1;
     const Eigen::Vector3d ta = motions[k].a.translation(), tb = motions[k].b.translation();
-    const Eigen::Quaterniond da(0.5 * (Eigen::Quaterniond(0, ta.x(), ta.y(), ta.z()) * qa).coeffs());
-    const Eigen::Quaterniond db(0.5 * (Eigen::Quaterniond(0, tb.x(), tb.y(), tb.z()) * qb).coeffs());
+    // The dual parts: q' = (0, t) q / 2.
+    auto dual = [](const Eigen::Vector3d& t, const Eigen::Quaterniond& q) {
+      return Eigen::Quaterniond(0.5 * (Eigen::Quaterniond(0, t.x(), t.y(), t.z()) * q).coeffs());
+    };
+    const Eigen::Quaterniond da = dual(ta, qa), db = dual(tb, qb);
     auto block = [&](int row, int col, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
       system.block<3, 1>(row, col) = a - b;
       system.block<3, 3>(row, col + 1) = Hat(a + b);
@@ -259,12 +267,12 @@ absl::StatusOr<HandEyeResult> CalibrateHandEye(std::span<const HandEyeStation> s
   }
   for (size_t i = 0; i < stations.size(); ++i) {
     const HandEyeStation& s = stations[i];
-    if (!IsRotation(s.base_from_gripper.rotation()) || !s.base_from_gripper.translation().allFinite()) {
+    if (!IsRigidMotion(s.base_from_gripper)) {
       return absl::InvalidArgumentError(absl::StrCat(
           "station ", i, ": base_from_gripper is not a finite rigid motion (its rotation must be "
           "orthonormal with determinant 1)"));
     }
-    if (!IsRotation(s.camera_from_target.rotation()) || !s.camera_from_target.translation().allFinite()) {
+    if (!IsRigidMotion(s.camera_from_target)) {
       return absl::InvalidArgumentError(absl::StrCat(
           "station ", i, ": camera_from_target is not a finite rigid motion (its rotation must be "
           "orthonormal with determinant 1)"));
@@ -277,7 +285,7 @@ absl::StatusOr<HandEyeResult> CalibrateHandEye(std::span<const HandEyeStation> s
     return s;
   }
   std::erase_if(motions, [&](const Motion& m) {
-    return AngleDeg(m.a.rotation()) < options.min_motion_rotation_deg;
+    return m.log_a.norm() / kDeg < options.min_motion_rotation_deg;
   });
   if (motions.empty()) {
     return absl::InvalidArgumentError(absl::StrFormat(

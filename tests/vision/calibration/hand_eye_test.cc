@@ -14,18 +14,6 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// Exact stations of a rig (bench::SyntheticRig), as the test uses them.
-struct Rig {
-  SE3 x;       // the answer: gripper_from_camera or base_from_camera
-  SE3 target;  // base_from_target or gripper_from_target
-  std::vector<HandEyeStation> stations;
-};
-
-Rig MakeRig(HandEyeSetup setup, int stations, unsigned seed) {
-  bench::HandEyeSet set = bench::SyntheticRig(setup, stations, seed);
-  return {set.truth, set.target, std::move(set.stations)};
-}
-
 double TranslationError(const SE3& a, const SE3& b) {
   return (a.translation() - b.translation()).norm();
 }
@@ -34,14 +22,14 @@ class EveryMethod : public ::testing::TestWithParam<std::tuple<HandEyeMethod, Ha
 
 TEST_P(EveryMethod, RecoversExactStations) {
   const auto [method, setup] = GetParam();
-  const Rig rig = MakeRig(setup, 8, 7);
+  const bench::HandEyeSet rig = bench::SyntheticRig(setup, 8, 7);
   HandEyeOptions options;
   options.method = method;
   options.setup = setup;
   absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations, options);
   ASSERT_TRUE(result.ok()) << result.status();
-  EXPECT_LT(RotationDistanceDeg(result->transform.rotation(), rig.x.rotation()), 1e-7);
-  EXPECT_LT(TranslationError(result->transform, rig.x), 1e-9);
+  EXPECT_LT(RotationDistanceDeg(result->transform.rotation(), rig.truth.rotation()), 1e-7);
+  EXPECT_LT(TranslationError(result->transform, rig.truth), 1e-9);
   EXPECT_LT(RotationDistanceDeg(result->target.rotation(), rig.target.rotation()), 1e-7);
   EXPECT_LT(TranslationError(result->target, rig.target), 1e-9);
   EXPECT_EQ(result->motions_used, 28);
@@ -57,7 +45,7 @@ INSTANTIATE_TEST_SUITE_P(
 
 // 200 stations: 19,900 motions, whose stacked rows the solvers fold block by block.
 TEST(HandEye, ManyStationsAreSolvedExactlyInBlocks) {
-  const Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 200, 9);
+  const bench::HandEyeSet rig = bench::SyntheticRig(HandEyeSetup::kEyeInHand, 200, 9);
   for (HandEyeMethod method :
        {HandEyeMethod::kTsaiLenz, HandEyeMethod::kParkMartin, HandEyeMethod::kDaniilidis}) {
     HandEyeOptions options;
@@ -65,7 +53,7 @@ TEST(HandEye, ManyStationsAreSolvedExactlyInBlocks) {
     absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations, options);
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_GT(result->motions_used, 19800);  // a few pairs turn by under 1 deg
-    EXPECT_LT((result->transform.Matrix() - rig.x.Matrix()).cwiseAbs().maxCoeff(), 1e-9)
+    EXPECT_LT((result->transform.Matrix() - rig.truth.Matrix()).cwiseAbs().maxCoeff(), 1e-9)
         << HandEyeMethodName(method);
   }
 }
@@ -99,18 +87,18 @@ TEST(HandEye, NoisyStationsGiveResidualsOfTheNoise) {
 }
 
 TEST(HandEye, RefusesFewerThanThreeStations) {
-  const Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 2, 1);
+  const bench::HandEyeSet rig = bench::SyntheticRig(HandEyeSetup::kEyeInHand, 2, 1);
   absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(result.status().message(), HasSubstr("at least 3 stations"));
 }
 
 TEST(HandEye, RefusesPureTranslations) {
-  Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 5, 2);
+  bench::HandEyeSet rig = bench::SyntheticRig(HandEyeSetup::kEyeInHand, 5, 2);
   for (HandEyeStation& s : rig.stations) {
     s.base_from_gripper = SE3(rig.stations[0].base_from_gripper.rotation(),
                               s.base_from_gripper.translation());
-    s.camera_from_target = (s.base_from_gripper * rig.x).Inverse() * rig.target;
+    s.camera_from_target = (s.base_from_gripper * rig.truth).Inverse() * rig.target;
   }
   absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
@@ -118,13 +106,13 @@ TEST(HandEye, RefusesPureTranslations) {
 }
 
 TEST(HandEye, RefusesRotationsAboutOneAxis) {
-  Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 5, 4);
+  bench::HandEyeSet rig = bench::SyntheticRig(HandEyeSetup::kEyeInHand, 5, 4);
   const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, 3).normalized();
   for (size_t i = 0; i < rig.stations.size(); ++i) {
     HandEyeStation& s = rig.stations[i];
     s.base_from_gripper = SE3(ExpSO3(0.3 * static_cast<double>(i) * axis),
                               s.base_from_gripper.translation());
-    s.camera_from_target = (s.base_from_gripper * rig.x).Inverse() * rig.target;
+    s.camera_from_target = (s.base_from_gripper * rig.truth).Inverse() * rig.target;
   }
   absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
@@ -132,7 +120,7 @@ TEST(HandEye, RefusesRotationsAboutOneAxis) {
 }
 
 TEST(HandEye, NamesTheStationWhosePoseIsInverted) {
-  Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 6, 5);
+  bench::HandEyeSet rig = bench::SyntheticRig(HandEyeSetup::kEyeInHand, 6, 5);
   rig.stations[3].camera_from_target = rig.stations[3].camera_from_target.Inverse();
   absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations);
   EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument);
@@ -140,7 +128,7 @@ TEST(HandEye, NamesTheStationWhosePoseIsInverted) {
 }
 
 TEST(HandEye, RefusesMatricesThatAreNotRotations) {
-  Rig rig = MakeRig(HandEyeSetup::kEyeInHand, 4, 6);
+  bench::HandEyeSet rig = bench::SyntheticRig(HandEyeSetup::kEyeInHand, 4, 6);
   Eigen::Matrix3d scaled = 1.01 * rig.stations[1].base_from_gripper.rotation();
   rig.stations[1].base_from_gripper = SE3(scaled, Eigen::Vector3d::Zero());
   absl::StatusOr<HandEyeResult> result = CalibrateHandEye(rig.stations);
