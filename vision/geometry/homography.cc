@@ -46,7 +46,7 @@ Matrix3 Normaliser(std::span<const Point2d> points, std::span<const int> subset)
 
 // Direct linear transform over `subset` (>= 4 correspondences); false if degenerate.
 bool FitDlt(std::span<const Point2d> model, std::span<const Point2d> scene, std::span<const int> subset,
-            Homography* out) {
+            Homography* out, std::span<const double> weights = {}) {
   const Matrix3 tm = Normaliser(model, subset);
   const Matrix3 ts = Normaliser(scene, subset);
   Eigen::Matrix<double, 9, 9> ata = Eigen::Matrix<double, 9, 9>::Zero();
@@ -56,7 +56,8 @@ bool FitDlt(std::span<const Point2d> model, std::span<const Point2d> scene, std:
     Eigen::Matrix<double, 9, 1> r1, r2;
     r1 << m.x(), m.y(), 1, 0, 0, 0, -s.x() * m.x(), -s.x() * m.y(), -s.x();
     r2 << 0, 0, 0, m.x(), m.y(), 1, -s.y() * m.x(), -s.y() * m.y(), -s.y();
-    ata += r1 * r1.transpose() + r2 * r2.transpose();
+    const double w = weights.empty() ? 1.0 : weights[i] * weights[i];
+    ata += w * (r1 * r1.transpose() + r2 * r2.transpose());
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(ata);
   if (eig.info() != Eigen::Success) return false;
@@ -192,8 +193,13 @@ absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
   } else if (!SampleSearch(model, scene, options, &h)) {
     return absl::NotFoundError("no non-degenerate sample of 4 correspondences");
   }
-  // Refit on the inliers until the set stops growing: the estimate the inliers support.
-  const double t2 = options.inlier_threshold_px * options.inlier_threshold_px;
+  return RefineHomography(model, scene, h, options.inlier_threshold_px);
+}
+
+HomographyFit RefineHomography(std::span<const Point2d> model, std::span<const Point2d> scene,
+                               const Homography& h, double inlier_threshold_px,
+                               std::span<const double> weights) {
+  const double t2 = inlier_threshold_px * inlier_threshold_px;
   HomographyFit fit;
   fit.h = h;
   fit.inliers = CountInliers(fit.h, model, scene, t2, &fit.inlier_mask);
@@ -202,7 +208,7 @@ absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
     for (size_t i = 0; i < fit.inlier_mask.size(); ++i)
       if (fit.inlier_mask[i]) subset.push_back(static_cast<int>(i));
     Homography refined;
-    if (!FitDlt(model, scene, subset, &refined)) break;
+    if (!FitDlt(model, scene, subset, &refined, weights)) break;
     std::vector<uint8_t> mask;
     const int inliers = CountInliers(refined, model, scene, t2, &mask);
     if (inliers < fit.inliers) break;

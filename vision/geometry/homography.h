@@ -45,6 +45,14 @@ absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
                                                  std::span<const Point2d> scene,
                                                  const HomographyOptions& options);
 
+// Refits `h` on the correspondences within `inlier_threshold_px` of it (direct linear transform),
+// until that set stops growing (at most 3 rounds; a refit that would lose inliers is not taken).
+// `model` and `scene` have equal sizes; `weights`, one per correspondence or empty for all 1,
+// scale each correspondence's equations (the inverse of its expected error).
+HomographyFit RefineHomography(std::span<const Point2d> model, std::span<const Point2d> scene,
+                               const Homography& h, double inlier_threshold_px,
+                               std::span<const double> weights = {});
+
 // The homography taking each of the 4 points `from` exactly onto `to` (no three collinear),
 // normalised to h33 = 1; double precision throughout (cv::getPerspectiveTransform rounds to float).
 Eigen::Matrix3d FourPointHomography(const std::array<Eigen::Vector2d, 4>& from,

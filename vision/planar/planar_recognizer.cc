@@ -8,6 +8,7 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <optional>
 
 #include <opencv2/flann.hpp>
 
@@ -44,6 +45,12 @@ constexpr uint64_t kFlannSeed = 0x2001;
 // kSamePointPx model pixels, or kSamePointScales times the larger of their scales.
 constexpr double kSamePointPx = 2.0;
 constexpr double kSamePointScales = 0.5;
+// Guided matching after a detection (GuidedRefit): a model feature is paired with a scene corner
+// within the inlier distance of where the homography puts it, at most kGuidedScale times larger or
+// smaller than predicted, and at most kGuidedDistance times the scene's typical nearest-neighbour
+// distance away in descriptor space. Chosen on the tuning split (docs/results.md).
+constexpr double kGuidedScale = 2.0;
+constexpr double kGuidedDistance = 0.8;
 static_assert(MagnitudeDescriptorSize(kMaxOrder) == kMagnitudeDescriptorSize);
 static_assert(PhaseDescriptorSize(kMaxOrder) == kPhaseDescriptorSize);
 
@@ -193,6 +200,108 @@ struct Correspondence {
   int feature = 0;   // model feature
   double weight = 0; // stability x similarity
 };
+
+// Scene corners bucketed in square cells, to find those near a point.
+class CornerGrid {
+ public:
+  CornerGrid(std::span<const ScaleKeypoint> corners, int width, int height, double cell)
+      : corners_(corners), cell_(cell), cols_(static_cast<int>(width / cell) + 1),
+        rows_(static_cast<int>(height / cell) + 1), cells_(static_cast<size_t>(cols_) * rows_) {
+    for (int i = 0; i < static_cast<int>(corners.size()); ++i) {
+      cells_[CellOf(corners[i].y, rows_) * cols_ + CellOf(corners[i].x, cols_)].push_back(i);
+    }
+  }
+
+  // Calls visit(i) for every corner i within `radius` of (x, y).
+  template <typename Visit>
+  void ForEachNear(double x, double y, double radius, Visit visit) const {
+    const int c0 = CellOf(x - radius, cols_), c1 = CellOf(x + radius, cols_);
+    const int r0 = CellOf(y - radius, rows_), r1 = CellOf(y + radius, rows_);
+    for (int r = r0; r <= r1; ++r) {
+      for (int c = c0; c <= c1; ++c) {
+        for (int i : cells_[r * cols_ + c]) {
+          if (std::hypot(corners_[i].x - x, corners_[i].y - y) <= radius) visit(i);
+        }
+      }
+    }
+  }
+
+ private:
+  int CellOf(double v, int count) const {
+    return std::clamp(static_cast<int>(std::floor(v / cell_)), 0, count - 1);
+  }
+  std::span<const ScaleKeypoint> corners_;
+  double cell_;
+  int cols_, rows_;
+  std::vector<std::vector<int>> cells_;
+};
+
+// Local scale of `h` at `p`: the square root of its Jacobian's determinant.
+double LocalScale(const Homography& h, const Point2d& p) {
+  const double w = h[6] * p.x + h[7] * p.y + h[8];
+  const double u = (h[0] * p.x + h[1] * p.y + h[2]) / w;
+  const double v = (h[3] * p.x + h[4] * p.y + h[5]) / w;
+  const double j00 = (h[0] - u * h[6]) / w, j01 = (h[1] - u * h[7]) / w;
+  const double j10 = (h[3] - v * h[6]) / w, j11 = (h[4] - v * h[7]) / w;
+  return std::sqrt(std::abs(j00 * j11 - j01 * j10));
+}
+
+struct GuidedFit {
+  HomographyFit fit;
+  std::vector<Point2d> model_points, scene_points;  // the pairs the fit was made on
+};
+
+// Guided matching (Hartley and Zisserman, section 4.7.1) for an instance found at `h`: each model
+// feature is paired with the scene corner nearest to it in descriptor space among those within the
+// inlier distance of where `h` puts it, at a scale within a factor kGuidedScale of the one `h`
+// predicts, if that distance is at most kGuidedDistance times the scene's typical nearest-neighbour
+// distance; a scene corner keeps its best pair. The homography is then refit on these pairs, each
+// weighted by the inverse of its corner's scale (a corner's localisation error grows with its
+// scale). Why: the catalogue-wide ratio test keeps only matches distinctive among all objects,
+// often a cluster on part of the object, and a fit on a cluster is loose at the object's far
+// corners; the geometry admits the rest of the object's matches.
+GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
+                      std::span<const ScaleKeypoint> corners, const cv::Mat& queries,
+                      const CornerGrid& grid, double typical_distance, const Homography& h,
+                      double inlier_threshold_px) {
+  const double max_distance = kGuidedDistance * typical_distance;
+  // Per scene corner: its best model feature and their distance.
+  std::vector<std::pair<int, float>> best(corners.size(), {-1, 0});
+  const int dims = queries.cols;
+  for (int f = 0; f < static_cast<int>(model.features.size()); ++f) {
+    const PlanarFeature& feature = model.features[f];
+    Point2d p;
+    if (!Apply(h, {feature.x, feature.y}, &p)) continue;
+    const double expected_sigma = feature.scale * LocalScale(h, {feature.x, feature.y});
+    const float* d = DescriptorOf(feature, descriptor).data();
+    int chosen = -1;
+    float chosen_distance = static_cast<float>(max_distance);
+    grid.ForEachNear(p.x, p.y, inlier_threshold_px, [&](int i) {
+      const double ratio = corners[i].sigma / expected_sigma;
+      if (ratio > kGuidedScale || ratio < 1 / kGuidedScale) return;
+      const float* q = queries.ptr<float>(i);
+      float sum = 0;
+      for (int k = 0; k < dims; ++k) sum += (q[k] - d[k]) * (q[k] - d[k]);
+      const float distance = std::sqrt(sum);
+      if (distance <= chosen_distance) chosen = i, chosen_distance = distance;
+    });
+    if (chosen >= 0 && (best[chosen].first < 0 || chosen_distance < best[chosen].second)) {
+      best[chosen] = {f, chosen_distance};
+    }
+  }
+  GuidedFit guided;
+  std::vector<double> weights;
+  for (size_t i = 0; i < corners.size(); ++i) {
+    if (best[i].first < 0) continue;
+    const PlanarFeature& f = model.features[best[i].first];
+    guided.model_points.push_back({f.x, f.y});
+    guided.scene_points.push_back({corners[i].x, corners[i].y});
+    weights.push_back(1.0 / corners[i].sigma);
+  }
+  guided.fit = RefineHomography(guided.model_points, guided.scene_points, h, inlier_threshold_px,
+                                weights);
+  return guided;
+}
 
 }  // namespace
 
@@ -369,6 +478,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   start = std::chrono::steady_clock::now();
   std::vector<std::vector<Correspondence>> matches(entries);
   std::vector<double> log_likelihood(entries, 0);
+  double typical = 0;  // the scene's median nearest-neighbour distance
   if (index.flann && !corners.empty()) {
     const bool ratio = options.ratio_test < 1.0f;
     const int k = std::min(kNeighbours, index.descriptors.rows);
@@ -380,7 +490,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
     for (int q = 0; q < distances.rows; ++q) nearest[q] = std::sqrt(distances.at<float>(q, 0));
     std::vector<float> sorted = nearest;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double typical = std::max(1e-9f, sorted[sorted.size() / 2]);
+    typical = std::max(1e-9f, sorted[sorted.size() / 2]);
     const int rows = static_cast<int>(index.owner.size());
     // The catalogue rows a query matches, with their distances: the nearest and its copies.
     std::vector<std::pair<int, double>> group;
@@ -460,6 +570,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   };
   std::vector<PlanarDetection> present, absent;
   std::vector<std::vector<int>> present_inliers;  // per present detection, its scene features
+  std::optional<CornerGrid> grid;  // built for the first present detection
   for (int e : order) {
     if (stopped()) return cancelled();
     const PlanarModel& model = *catalogue.entries()[e].model;
@@ -518,6 +629,25 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           d.inlier_scene.push_back(scene_points[i]);
         } else {
           rest.push_back(remaining[i]);
+        }
+      }
+      if (!grid) grid.emplace(corners, gray.cols, gray.rows, 2 * options.inlier_threshold_px);
+      GuidedFit guided = GuidedRefit(model, options.descriptor, corners, queries, *grid, typical,
+                                     d.homography, options.inlier_threshold_px);
+      std::array<Point2d, 4> outline;
+      bool guided_mapped = guided.fit.inliers >= d.inliers;
+      for (int c = 0; c < 4; ++c)
+        guided_mapped = guided_mapped && Apply(guided.fit.h, corners_model[c], &outline[c]);
+      if (guided_mapped && PlausibleOutline(guided.fit.h, model.image_width, model.image_height,
+                                            8.0, 8.0)) {
+        d.homography = guided.fit.h;
+        d.outline = outline;
+        d.inlier_model.clear();
+        d.inlier_scene.clear();
+        for (size_t i = 0; i < guided.model_points.size(); ++i) {
+          if (!guided.fit.inlier_mask[i]) continue;
+          d.inlier_model.push_back(guided.model_points[i]);
+          d.inlier_scene.push_back(guided.scene_points[i]);
         }
       }
       std::sort(explained.begin(), explained.end());

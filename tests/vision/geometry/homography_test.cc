@@ -64,6 +64,24 @@ TEST(EstimateHomography, ExactFromFourPoints) {
   EXPECT_EQ(fit->inliers, 4);
 }
 
+// Exact correspondences and a few off by 3 px (inside the 4 px inlier distance): weighted down,
+// the off ones no longer pull the refit away from the truth.
+TEST(RefineHomography, WeightsScaleEachCorrespondence) {
+  Correspondences c = Make(40, 0, 5);
+  for (size_t i = 0; i < c.model.size(); ++i) Apply(kTruth, c.model[i], &c.scene[i]);
+  std::vector<double> weights(c.model.size(), 1.0);
+  for (size_t i = 0; i < 6; ++i) {
+    c.scene[i].x += 3;
+    weights[i] = 1e-4;
+  }
+  const HomographyFit plain = RefineHomography(c.model, c.scene, kTruth, 4);
+  const HomographyFit weighted = RefineHomography(c.model, c.scene, kTruth, 4, weights);
+  EXPECT_EQ(plain.inliers, 40);
+  EXPECT_EQ(weighted.inliers, 40);
+  EXPECT_GT(MaxCornerError(plain.h), 0.1);
+  EXPECT_LT(MaxCornerError(weighted.h), 1e-3);
+}
+
 TEST(EstimateHomography, TooFewPointsIsNotFound) {
   const Correspondences c = Make(3, 0, 2);
   EXPECT_EQ(EstimateHomography(c.model, c.scene, {}).status().code(), absl::StatusCode::kNotFound);

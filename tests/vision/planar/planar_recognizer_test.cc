@@ -392,5 +392,27 @@ TEST(RecognizePlanar, LookalikeSharingHalfThePictureIsNotReported) {
   }
 }
 
+// The right half of the object is one tile repeated: each of its corners has twins in the model,
+// so the ratio test keeps none of their matches and the homography is found from the left half
+// alone. Guided matching tells the twins apart by where the homography puts them, so the inliers
+// the fit ends on span the whole object.
+TEST(RecognizePlanar, InliersSpanAnObjectHalfMadeOfRepeatedTiles) {
+  cv::Mat model = Texture(320, 240, 31);
+  const cv::Mat tile = Texture(40, 40, 32);
+  for (int y = 0; y < 240; y += 40) {
+    for (int x = 160; x < 320; x += 40) tile.copyTo(model(cv::Rect(x, y, 40, 40)));
+  }
+  const auto catalogue = CatalogueOf({model}, {});
+  const cv::Mat h = Similarity(1.1, 20, 220, 40);
+  const auto result = RecognizePlanar(*catalogue, Scene(model, h, 33), {});
+  ASSERT_TRUE(result.ok());
+  ASSERT_EQ(PresentCount(*result, 0), 1);
+  const PlanarDetection& d = result->detections[0];
+  int on_tiles = 0;
+  for (const Point2d& p : d.inlier_model) on_tiles += p.x > 170;
+  EXPECT_GE(on_tiles, 8) << d.inlier_model.size() << " inliers, " << d.inliers << " unguided";
+  EXPECT_LT(MeanCornerError(d, h, 320, 240), 1.0);
+}
+
 }  // namespace
 }  // namespace vision
