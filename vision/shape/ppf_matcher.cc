@@ -41,7 +41,7 @@ struct Candidate {
 struct Hypothesis {
   RigidPose pose;
   double votes = 0;
-  double score = 0, free_space_violation = 0;
+  double score = 0, free_space_violation = 0, outline_continuation = 0;
   int visible = 0, supported = 0;
   std::vector<int> support;  // fine-scene indices that support it, sorted
 };
@@ -360,6 +360,18 @@ class RangeImage {
     return static_cast<int>(v) * width_ + static_cast<int>(u);
   }
   float Range(int c) const { return c < 0 ? std::numeric_limits<float>::infinity() : range_[c]; }
+  // The cell column and row of p, which may lie outside the window; false behind the sensor or
+  // when the window is empty.
+  bool CellXY(const Eigen::Vector3f& p, int* x, int* y) const {
+    if (p.z() <= 0 || width_ == 0) return false;
+    *x = static_cast<int>(std::floor((p.x() / p.z() - u0_) / cell_));
+    *y = static_cast<int>(std::floor((p.y() / p.z() - v0_) / cell_));
+    return true;
+  }
+  float RangeAt(int x, int y) const {
+    if (x < 0 || y < 0 || x >= width_ || y >= height_) return std::numeric_limits<float>::infinity();
+    return range_[static_cast<size_t>(y) * width_ + x];
+  }
 
  private:
   float cell_;
@@ -373,9 +385,80 @@ struct VerifyContext {
   const OrientedCloud* scene;  // fine scene
   const CloudGrid* grid;       // over it, cell = inlier distance
   const RangeImage* scene_range;
+  const RangeImage* object_range;  // of the fine scene: the measured surface without background
   float angular_cell;
-  float inlier, min_cos, free_space, self_tolerance;
+  float inlier, min_cos, free_space, self_tolerance, continuation;
 };
+
+// The fraction of the outline of the posed model, seen from the sensor, across which the measured
+// surface (background planes left out) carries on at the model's depth: of the cells one or two
+// beyond the silhouette, those whose scene range is within `ctx.continuation` of the nearest
+// silhouette range around them. The silhouette is the cells of the posed model and of the scene
+// points `near` it (a scan denser than the model's sample leaves cells among and beside the
+// model's points that the object's own surface fills). A real object's outline is a depth edge: past it the sensor sees
+// farther surfaces, a removed table, or nearer occluders. A model fitted onto part of a larger
+// surface (a cylinder on a prism's face) has that surface carry on around it.
+double OutlineContinuation(const VerifyContext& ctx, const std::vector<Eigen::Vector3f>& posed,
+                           const std::vector<int>& near) {
+  constexpr int kRing = 2;
+  std::vector<Eigen::Vector3f> silhouette = posed;
+  for (int j : near) silhouette.push_back(ctx.scene->points[j]);
+  int x0 = std::numeric_limits<int>::max(), y0 = x0, x1 = std::numeric_limits<int>::min(), y1 = x1;
+  std::vector<std::array<int, 2>> cells(silhouette.size(), {0, 0});
+  std::vector<char> valid(silhouette.size(), 0);
+  for (size_t i = 0; i < silhouette.size(); ++i) {
+    if (!ctx.object_range->CellXY(silhouette[i], &cells[i][0], &cells[i][1])) continue;
+    valid[i] = 1;
+    x0 = std::min(x0, cells[i][0]), x1 = std::max(x1, cells[i][0]);
+    y0 = std::min(y0, cells[i][1]), y1 = std::max(y1, cells[i][1]);
+  }
+  if (x0 > x1) return 0;
+  // The silhouette's cells in a window with a margin of kRing, each with its nearest range. A
+  // window beyond 1024 cells a side is a model seen from nearer than any real sensor: no test.
+  const int w = x1 - x0 + 1 + 2 * kRing, h = y1 - y0 + 1 + 2 * kRing;
+  if (w > 1024 || h > 1024) return 0;
+  const float inf = std::numeric_limits<float>::infinity();
+  std::vector<float> model_range(static_cast<size_t>(w) * h, inf);
+  for (size_t i = 0; i < silhouette.size(); ++i) {
+    if (!valid[i]) continue;
+    float& r = model_range[(cells[i][1] - y0 + kRing) * w + (cells[i][0] - x0 + kRing)];
+    r = std::min(r, silhouette[i].norm());
+  }
+  // Cells enclosed by the silhouette are holes in it, not outside it: only the cells the window's
+  // border reaches without crossing the silhouette are outside.
+  std::vector<char> outside(model_range.size(), 0);
+  std::vector<int> stack;
+  for (int x = 0; x < w; ++x) stack.push_back(x), stack.push_back((h - 1) * w + x);
+  for (int y = 0; y < h; ++y) stack.push_back(y * w), stack.push_back(y * w + w - 1);
+  while (!stack.empty()) {
+    const int c = stack.back();
+    stack.pop_back();
+    if (outside[c] || std::isfinite(model_range[c])) continue;
+    outside[c] = 1;
+    const int x = c % w, y = c / w;
+    if (x > 0) stack.push_back(c - 1);
+    if (x + 1 < w) stack.push_back(c + 1);
+    if (y > 0) stack.push_back(c - w);
+    if (y + 1 < h) stack.push_back(c + w);
+  }
+  int ring = 0, continued = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (!outside[y * w + x]) continue;
+      float nearest = inf;
+      for (int yy = std::max(0, y - kRing); yy <= std::min(h - 1, y + kRing); ++yy) {
+        for (int xx = std::max(0, x - kRing); xx <= std::min(w - 1, x + kRing); ++xx) {
+          nearest = std::min(nearest, model_range[yy * w + xx]);
+        }
+      }
+      if (!std::isfinite(nearest)) continue;  // not beside the silhouette
+      ++ring;
+      const float scene = ctx.object_range->RangeAt(x + x0 - kRing, y + y0 - kRing);
+      if (std::abs(scene - nearest) <= ctx.continuation) ++continued;
+    }
+  }
+  return ring > 0 ? static_cast<double>(continued) / ring : 0;
+}
 
 void Verify(const VerifyContext& ctx, Hypothesis& h) {
   const PpfModel& model = *ctx.model;
@@ -399,9 +482,18 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
   const RangeImage self(front, ctx.angular_cell);
   h.visible = h.supported = 0;
   h.support.clear();
+  std::vector<int> near;  // scene points within the inlier distance of a visible model point
   int violations = 0;
   for (size_t i = 0; i < n; ++i) {
-    if (!facing[i]) continue;
+    if (!facing[i]) {
+      // A face seen edge-on is part of the outline: the scan's points on it are the object's.
+      const Eigen::Vector3f nn = r * model.dense.normals[i];
+      if (posed[i].z() > 0 && std::abs(nn.dot(posed[i])) <= kMinFacing * posed[i].norm()) {
+        ctx.grid->ForEachWithin(posed[i], ctx.inlier,
+                                [&](int j, const Eigen::Vector3f&, float) { near.push_back(j); });
+      }
+      continue;
+    }
     const Eigen::Vector3f& p = posed[i];
     const float range = p.norm();
     if (range > self.Range(self.Cell(p)) + ctx.self_tolerance) continue;  // hidden by itself
@@ -410,6 +502,7 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
     int hit = -1;
     float best = ctx.inlier * ctx.inlier;
     ctx.grid->ForEachWithin(p, ctx.inlier, [&](int j, const Eigen::Vector3f&, float d2) {
+      near.push_back(j);
       if (d2 <= best && ctx.scene->normals[j].dot(nn) >= ctx.min_cos) best = d2, hit = j;
     });
     if (hit >= 0) {
@@ -427,6 +520,9 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
   h.support.erase(std::unique(h.support.begin(), h.support.end()), h.support.end());
   h.score = h.visible > 0 ? static_cast<double>(h.supported) / h.visible : 0;
   h.free_space_violation = h.visible > 0 ? static_cast<double>(violations) / h.visible : 0;
+  std::sort(near.begin(), near.end());
+  near.erase(std::unique(near.begin(), near.end()), near.end());
+  h.outline_continuation = OutlineContinuation(ctx, posed, near);
 }
 
 size_t Overlap(const std::vector<int>& a, const std::vector<int>& b) {
@@ -451,7 +547,9 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
                   o.refine_sampling_distance >= 0.005 && o.refine_sampling_distance <= 0.5 &&
                   o.icp_iterations >= 0 && o.inlier_distance > 0 && o.inlier_distance <= 0.5 &&
                   o.inlier_angle_deg > 0 && o.inlier_angle_deg <= 180 &&
-                  o.free_space_distance > 0 && o.max_instances >= 1 && o.threads >= 0 &&
+                  o.free_space_distance > 0 && o.continuation_distance > 0 &&
+                  o.continuation_distance <= 0.5 && o.continuation_penalty >= 0 &&
+                  std::isfinite(o.continuation_penalty) && o.max_instances >= 1 && o.threads >= 0 &&
                   o.background_plane_extent > 0 && o.background_plane_fraction > 0 &&
                   o.background_plane_fraction <= 1 && o.background_plane_distance > 0 &&
                   std::isfinite(o.decision_threshold) && std::isfinite(o.max_free_space_violation);
@@ -693,15 +791,18 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
       1.5f * std::max(fine_voxel, static_cast<float>(0.5 * model.options.sampling_distance *
                                                      diameter)) / median_z;
   const RangeImage scene_range(measured.points, angular_cell);
+  const RangeImage object_range(fine.points, angular_cell);
   const VerifyContext vctx{&model,
                            &fine,
                            &verify_grid,
                            &scene_range,
+                           &object_range,
                            angular_cell,
                            inlier,
                            static_cast<float>(std::cos(options.inlier_angle_deg * M_PI / 180)),
                            static_cast<float>(options.free_space_distance * diameter),
-                           inlier};
+                           inlier,
+                           static_cast<float>(options.continuation_distance * diameter)};
   for (Hypothesis& h : hyps) {
     if (Stopped(stop)) return Cancelled();
     Verify(vctx, h);
@@ -727,7 +828,8 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
   std::vector<const Hypothesis*> kept;
   for (const Hypothesis& h : hyps) {
     if (static_cast<int>(kept.size()) >= options.max_instances) break;
-    const bool present = h.score >= options.decision_threshold &&
+    const bool present = h.score - options.continuation_penalty * h.outline_continuation >=
+                             options.decision_threshold &&
                          h.free_space_violation <= options.max_free_space_violation &&
                          h.visible >= options.min_visible_points;
     if (!present) continue;
@@ -753,6 +855,7 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
     d.instance = instance;
     d.votes = h.votes;
     d.free_space_violation = h.free_space_violation;
+    d.outline_continuation = h.outline_continuation;
     d.visible_points = h.visible;
     d.supported_points = h.supported;
     return d;

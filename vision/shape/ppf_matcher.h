@@ -51,6 +51,17 @@ struct PpfMatchOptions {
   double decision_threshold = 0.45;
   double max_free_space_violation = 0.1;
   int min_visible_points = 30;
+  // The outline test: a hypothesis needs score - continuation_penalty * outline_continuation >=
+  // decision_threshold, where outline_continuation is the share of its outline across which the
+  // scene's surface carries on within continuation_distance in depth (ShapeDetection). A primitive
+  // fitted onto a face of a larger object scores well on support alone (the seed's Figure 4); the
+  // surface around it gives it away. On the bench's tuning seeds 95 % of true detections carry on
+  // over less than 0.05 of their outline and all over less than 0.15, spurious ones mostly over
+  // more. Penalties up to 4 lose none of the tuning seeds' true detections (4.5 loses one) but 4
+  // loses the lone cuboid of the outline unit test (score 0.71, continuation 0.06); 3 keeps every
+  // true detection of both, with a margin (docs/results.md).
+  double continuation_distance = 0.05;
+  double continuation_penalty = 3;
   int threads = 1;  // reference points split over this many threads; 0 = hardware threads
 };
 
@@ -62,6 +73,10 @@ struct ShapeDetection {
   int instance = 0;     // 0-based among present ones
   double votes = 0;     // the pose cluster's accumulated votes
   double free_space_violation = 0;  // fraction of visible model points in front of the surface
+  // Fraction of the cells just outside the posed model's silhouette (seen from the sensor) where
+  // the scene's surface, background planes left out, lies at the model's depth: a real object's
+  // outline is a depth edge, a fit onto part of a larger surface is not.
+  double outline_continuation = 0;
   int visible_points = 0;
   int supported_points = 0;
   std::vector<Eigen::Vector3f> support;  // the scene points (refinement sample) that support it

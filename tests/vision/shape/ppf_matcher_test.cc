@@ -136,13 +136,16 @@ TEST_F(SyntheticTest, AnySensorDirectionFromTheOrigin) {
 }
 
 // A model of the object's body alone fits the body of the whole object in view: the scene surface
-// is the object's, so across models the body's detection is explained and goes absent.
+// is the object's, so across models the body's detection is explained and goes absent. (The
+// outline test, off here, may already reject the body on its own: the object carries on past it.)
 TEST_F(SyntheticTest, ASurfaceExplainedByABetterObjectIsNotEvidenceForAnother) {
   const RigidPose truth = ppftest::MakePose({1, 2, 0.5}, 2.1, {0.03, -0.02, 0.65});
   const OrientedCloud scene = ObjectScene({truth}, 21, 0, /*clutter=*/0);
   const PpfModel body = Learn({ppftest::AsymmetricObject()[0]}, 12);
+  PpfMatchOptions without_outline;
+  without_outline.continuation_penalty = 0;
   ShapeRecognition whole = Recognize(*model_, scene);
-  ShapeRecognition part = Recognize(body, scene);
+  ShapeRecognition part = Recognize(body, scene, without_outline);
   ASSERT_EQ(PresentCount(whole), 1);
   ASSERT_GE(PresentCount(part), 1);  // on its own, the body is found in the object
   ASSERT_LT(part.detections[0].score, whole.detections[0].score);
@@ -224,6 +227,10 @@ TEST_F(SyntheticTest, StopCancelsAndBadInputIsInvalid) {
   bad.reference_stride = 0;
   EXPECT_EQ(RecognizeShape(*model_, scene, bad).status().code(),
             absl::StatusCode::kInvalidArgument);
+  PpfMatchOptions negative_penalty;
+  negative_penalty.continuation_penalty = -1;
+  EXPECT_EQ(RecognizeShape(*model_, scene, negative_penalty).status().code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(RecognizeShape(PpfModel{}, scene).status().code(),
             absl::StatusCode::kInvalidArgument);
 }
@@ -252,6 +259,33 @@ TEST(SymmetricTest, CuboidGivesOneDetectionAndAnEquivalentPose) {
   const PoseError e = Error(model, r.detections[0].pose, truth);
   EXPECT_LT(e.translation, 0.01);
   EXPECT_LT(e.rotation_deg, 2.0);
+}
+
+// The seed's Figure 4: a primitive fitted onto part of a larger object. The cuboid model lies
+// well on a quarter of a slab twice its length and width and as thick: its top and two sides are
+// supported. But the slab's surface carries on past two sides of its outline, which no real
+// cuboid's outline does, and the outline test says absent; without it (penalty 0) the fit is
+// reported present. The cuboid itself, alone, is still found.
+TEST(OutlineTest, APrimitiveFittedOntoALargerObjectIsAbsent) {
+  const PpfModel model = Learn(ppftest::Cuboid(), 12);
+  const RigidPose pose = ppftest::MakePose({1, 0.2, 0}, 0.5, {0.0, 0.0, 0.62});
+  const ppftest::Shape slab = {{ppftest::Part::kBox, {0.06, 0.04, 0}, {0.12, 0.08, 0.025}}};
+  const OrientedCloud scene = ppftest::Scan({{slab, pose}}, {}, 27);
+  PpfMatchOptions without_outline;
+  without_outline.continuation_penalty = 0;
+  const ShapeRecognition plain = Recognize(model, scene, without_outline);
+  ASSERT_FALSE(plain.detections.empty());
+  EXPECT_TRUE(plain.detections[0].present) << plain.detections[0].score;
+  const ShapeRecognition r = Recognize(model, scene);
+  EXPECT_EQ(PresentCount(r), 0);
+  ASSERT_FALSE(r.detections.empty());
+  EXPECT_GT(r.detections[0].outline_continuation, 0.1);
+
+  const ShapeRecognition alone =
+      Recognize(model, ppftest::Scan({{ppftest::Cuboid(), pose}}, {}, 27));
+  EXPECT_EQ(PresentCount(alone), 1);
+  ASSERT_FALSE(alone.detections.empty());
+  EXPECT_LT(alone.detections[0].outline_continuation, 0.1);
 }
 
 // Decision threshold tuning on the "tuning" seeds 1000..1029 (never the test seeds above, never
