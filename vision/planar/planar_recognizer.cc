@@ -631,6 +631,8 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           rest.push_back(remaining[i]);
         }
       }
+      // The guided fit replaces the instance's when it keeps at least as many inliers and a
+      // plausible outline; the score and the features it explains stay the unguided ones.
       if (!grid) grid.emplace(corners, gray.cols, gray.rows, 2 * options.inlier_threshold_px);
       GuidedFit guided = GuidedRefit(model, options.descriptor, corners, queries, *grid, typical,
                                      d.homography, options.inlier_threshold_px);
