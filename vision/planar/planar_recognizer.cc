@@ -599,14 +599,18 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       d.matches = n;
       d.instance = instances;
       d.score = score_of(n, fit->inliers);
-      const std::array<Point2d, 4> corners_model{
-          Point2d{0, 0}, Point2d{double(model.image_width), 0},
-          Point2d{double(model.image_width), double(model.image_height)},
-          Point2d{0, double(model.image_height)}};
-      bool mapped = true;
-      for (int c = 0; c < 4; ++c) mapped = mapped && Apply(fit->h, corners_model[c], &d.outline[c]);
-      const bool plausible = mapped && PlausibleOutline(fit->h, model.image_width,
-                                                        model.image_height, 8.0, 8.0);
+      // The model's corners mapped by `h` into `outline`; whether a real view gives that outline.
+      const auto plausible_outline = [&](const Homography& h, std::array<Point2d, 4>* outline) {
+        const std::array<Point2d, 4> corners_model{
+            Point2d{0, 0}, Point2d{double(model.image_width), 0},
+            Point2d{double(model.image_width), double(model.image_height)},
+            Point2d{0, double(model.image_height)}};
+        for (int c = 0; c < 4; ++c) {
+          if (!Apply(h, corners_model[c], &(*outline)[c])) return false;
+        }
+        return PlausibleOutline(h, model.image_width, model.image_height, 8.0, 8.0);
+      };
+      const bool plausible = plausible_outline(fit->h, &d.outline);
       // No real view of the plane gives an implausible outline: such a fit is chance, whatever its
       // inlier count.
       if (!plausible) d.score = 0;
@@ -637,11 +641,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       GuidedFit guided = GuidedRefit(model, options.descriptor, corners, queries, *grid, typical,
                                      d.homography, options.inlier_threshold_px);
       std::array<Point2d, 4> outline;
-      bool guided_mapped = guided.fit.inliers >= d.inliers;
-      for (int c = 0; c < 4; ++c)
-        guided_mapped = guided_mapped && Apply(guided.fit.h, corners_model[c], &outline[c]);
-      if (guided_mapped && PlausibleOutline(guided.fit.h, model.image_width, model.image_height,
-                                            8.0, 8.0)) {
+      if (guided.fit.inliers >= d.inliers && plausible_outline(guided.fit.h, &outline)) {
         d.homography = guided.fit.h;
         d.outline = outline;
         d.inlier_model.clear();

@@ -364,8 +364,13 @@ class RangeImage {
   // when the window is empty.
   bool CellXY(const Eigen::Vector3f& p, int* x, int* y) const {
     if (p.z() <= 0 || width_ == 0) return false;
-    *x = static_cast<int>(std::floor((p.x() / p.z() - u0_) / cell_));
-    *y = static_cast<int>(std::floor((p.y() / p.z() - v0_) / cell_));
+    const float u = std::floor((p.x() / p.z() - u0_) / cell_);
+    const float v = std::floor((p.y() / p.z() - v0_) / cell_);
+    // A point grazing the sensor's plane maps beyond any int: no cell.
+    constexpr float kFar = 1e6f;
+    if (!(std::abs(u) < kFar && std::abs(v) < kFar)) return false;
+    *x = static_cast<int>(u);
+    *y = static_cast<int>(v);
     return true;
   }
   float RangeAt(int x, int y) const {
@@ -395,9 +400,9 @@ struct VerifyContext {
 // beyond the silhouette, those whose scene range is within `ctx.continuation` of the nearest
 // silhouette range around them. The silhouette is the cells of the posed model and of the scene
 // points `near` it (a scan denser than the model's sample leaves cells among and beside the
-// model's points that the object's own surface fills). A real object's outline is a depth edge: past it the sensor sees
-// farther surfaces, a removed table, or nearer occluders. A model fitted onto part of a larger
-// surface (a cylinder on a prism's face) has that surface carry on around it.
+// model's points that the object's own surface fills). A real object's outline is a depth edge:
+// past it the sensor sees farther surfaces, a removed table, or nearer occluders. A model fitted
+// onto part of a larger surface (a cylinder on a prism's face) has that surface carry on around it.
 double OutlineContinuation(const VerifyContext& ctx, const std::vector<Eigen::Vector3f>& posed,
                            const std::vector<int>& near) {
   constexpr int kRing = 2;
@@ -482,7 +487,7 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
   const RangeImage self(front, ctx.angular_cell);
   h.visible = h.supported = 0;
   h.support.clear();
-  std::vector<int> near;  // scene points within the inlier distance of a visible model point
+  std::vector<int> near;  // scene points within the inlier distance of a visible or edge-on point
   int violations = 0;
   for (size_t i = 0; i < n; ++i) {
     if (!facing[i]) {
