@@ -320,6 +320,15 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
         vision::RotationDistanceDeg((*initial)->rotation(), s.gt[0].rotation());
     result.initial_translation_error_mm =
         ((*initial)->translation() - s.gt[0].translation()).norm() * 1000;
+    absl::StatusOr<std::optional<vision::SE3>> aligned =
+        vision::AlignToEdges(s.model, *s.camera, s.frames[0], **initial);
+    if (!aligned.ok()) return aligned.status();
+    if (aligned->has_value()) {
+      result.aligned_rotation_error_deg =
+          vision::RotationDistanceDeg((*aligned)->rotation(), s.gt[0].rotation());
+      result.aligned_translation_error_mm =
+          ((*aligned)->translation() - s.gt[0].translation()).norm() * 1000;
+    }
   }
   result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0]);
   RecordOcclusion(s, result.pipelines["ours"], result);
@@ -336,12 +345,11 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
                                 f.translation_error_mm_mean, f.corner_error_px_mean,
                                 f.corner_error_px_max, f.ms_per_frame);
   }
-  const TrackFigures& refined = result.pipelines["ours_from_recognition"];
   progress << absl::StrFormat(
-      "%-28s initial pose from recognition: %.3f deg, %.3f mm; refined by the tracker on the "
-      "same frame: %.3f deg, %.3f mm\n",
+      "%-28s initial pose from recognition: homography %.3f deg, %.3f mm; aligned to the edges "
+      "(EstimatePose) %.3f deg, %.3f mm\n",
       "", result.initial_rotation_error_deg, result.initial_translation_error_mm,
-      refined.first_rotation_error_deg, refined.first_translation_error_mm);
+      result.aligned_rotation_error_deg, result.aligned_translation_error_mm);
   if (!s.visible.empty() && std::count(s.visible.begin(), s.visible.end(), false) > 0) {
     progress << absl::StrFormat("%-28s recovery %d frames after reappearing; %d hidden frames "
                                 "reported tracking\n",
@@ -409,6 +417,10 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     json.BeginObject("initial_pose_from_recognition")
         .NumberField("rotation_error_deg", result.sequences.front().initial_rotation_error_deg)
         .NumberField("translation_error_mm", result.sequences.front().initial_translation_error_mm)
+        .NumberField("aligned_rotation_error_deg",
+                     result.sequences.front().aligned_rotation_error_deg)
+        .NumberField("aligned_translation_error_mm",
+                     result.sequences.front().aligned_translation_error_mm)
         .EndObject();
   }
   int recovery = -1;
@@ -439,6 +451,8 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     json.IntField("tracking_while_hidden", s.tracking_while_hidden)
         .NumberField("initial_rotation_error_deg", s.initial_rotation_error_deg)
         .NumberField("initial_translation_error_mm", s.initial_translation_error_mm)
+        .NumberField("aligned_rotation_error_deg", s.aligned_rotation_error_deg)
+        .NumberField("aligned_translation_error_mm", s.aligned_translation_error_mm)
         .BeginObject("pipelines");
     for (const auto& [name, f] : s.pipelines) {
       json.BeginObject(name);

@@ -49,10 +49,13 @@ struct TrackSequenceResult {
   // 2 px (-1: never), and frames reported TRACKING while the box was hidden (must be 0).
   int recovery_frames = -1;
   int tracking_while_hidden = 0;
-  // The recogniser's pose in the first frame (the stream's initial pose), before any tracking;
-  // negative when it finds nothing.
+  // The recogniser's pose in the first frame from the homography alone, and that pose aligned to
+  // the frame's edges by vision::AlignToEdges (EstimatePose's answer for an object with a CAD
+  // model); negative when it finds nothing or the edges do not confirm it.
   double initial_rotation_error_deg = -1;
   double initial_translation_error_mm = -1;
+  double aligned_rotation_error_deg = -1;
+  double aligned_translation_error_mm = -1;
 };
 
 struct TrackBenchResult {

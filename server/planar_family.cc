@@ -18,6 +18,7 @@
 #include "vision/planar/planar_pose.h"
 #include "vision/planar/planar_recognizer.h"
 #include "vision/tracking/cad_model.h"
+#include "vision/tracking/edge_tracker.h"
 
 namespace server {
 
@@ -61,15 +62,30 @@ void DetectionToProto(const vision::PlanarDetection& d, rv1::Detection& out) {
   out.set_matches(static_cast<uint32_t>(std::max(0, d.matches)));
 }
 
-// Sets `out.pose` from a present detection of `model` seen by `camera`; leaves it empty when the
-// homography gives no pose in front of the camera.
+// Sets `out.pose` from a present detection of `model` seen by `camera` in `gray`; leaves it empty
+// when the homography gives no pose in front of the camera. With a CAD model, the homography's
+// pose is then aligned to the image's edges (as a track stream's first answer is), unless the
+// edges do not confirm it.
 absl::Status SetPose(const vision::PlanarModel& model, const vision::PlanarDetection& d,
-                     const vision::PinholeCamera& camera, rv1::Detection& out) {
+                     const vision::PinholeCamera& camera, const cv::Mat& gray,
+                     const vision::StopRequested& stop, rv1::Detection& out) {
   absl::StatusOr<vision::PlanarObjectFrame> frame = vision::PlanarObjectFrame::Create(model);
   if (!frame.ok()) return frame.status();
   absl::StatusOr<vision::PlanarPose> pose = vision::EstimatePlanarPose(*frame, d, camera);
   if (!pose.ok()) return absl::OkStatus();
-  PoseToProto(pose->camera_from_object.rotation(), pose->camera_from_object.translation(),
+  vision::SE3 camera_from_object = pose->camera_from_object;
+  if (!model.cad_model.empty() && model.cad_format == "cao") {
+    absl::StatusOr<vision::CadModel> cad = vision::ParseCao(model.cad_model);
+    if (!cad.ok()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("the object's CAD model: ", std::string(cad.status().message())));
+    }
+    absl::StatusOr<std::optional<vision::SE3>> aligned =
+        vision::AlignToEdges(*cad, camera, gray, camera_from_object, stop);
+    if (!aligned.ok()) return aligned.status();
+    if (aligned->has_value()) camera_from_object = **aligned;
+  }
+  PoseToProto(camera_from_object.rotation(), camera_from_object.translation(),
               *out.mutable_pose());
   return absl::OkStatus();
 }
@@ -255,7 +271,9 @@ class PlanarFamily final : public ModelFamily {
       SetObjectRef(*by_id.at(entry.key), out);
       DetectionToProto(d, out);
       if (camera.has_value() && d.present) {
-        if (absl::Status s = SetPose(*entry.model, d, *camera, out); !s.ok()) return s;
+        if (absl::Status s = SetPose(*entry.model, d, *camera, *gray, call.stop, out); !s.ok()) {
+          return s;
+        }
       }
     }
     timings.set_features_ms(result->timings.features_ms);
@@ -303,7 +321,7 @@ class PlanarFamily final : public ModelFamily {
       SetObjectRef(entry, out);
       DetectionToProto(d, out);
       if (d.present) {
-        if (absl::Status s = SetPose(model, d, *camera, out); !s.ok()) return s;
+        if (absl::Status s = SetPose(model, d, *camera, *gray, call.stop, out); !s.ok()) return s;
       }
     }
     if (response.instances_size() > 0) *response.mutable_detection() = response.instances(0);

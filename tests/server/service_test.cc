@@ -427,9 +427,11 @@ struct PosedScene {
   cv::Vec3d translation;
 };
 
-PosedScene PlanarSceneAt(const cv::Vec3d& rvec, const cv::Vec3d& tvec, uint64_t seed) {
+// `model` (256x256) as that picture.
+PosedScene PlanarSceneAt(const cv::Mat& model, const cv::Vec3d& rvec, const cv::Vec3d& tvec,
+                         uint64_t seed) {
   PosedScene out;
-  out.model = TexturedImage(256, 256, seed);
+  out.model = model;
   cv::Rodrigues(rvec, out.rotation);
   out.translation = tvec;
   // Model pixel -> object point (the image's centre is the origin, metres) -> camera -> pixel.
@@ -448,6 +450,10 @@ PosedScene PlanarSceneAt(const cv::Vec3d& rvec, const cv::Vec3d& tvec, uint64_t 
                       out.scene.size(), cv::INTER_NEAREST);
   warped.copyTo(out.scene, mask);
   return out;
+}
+
+PosedScene PlanarSceneAt(const cv::Vec3d& rvec, const cv::Vec3d& tvec, uint64_t seed) {
+  return PlanarSceneAt(TexturedImage(256, 256, seed), rvec, tvec, seed);
 }
 
 rv1::CameraIntrinsics Camera700() {
@@ -502,6 +508,65 @@ TEST_F(ServiceTest, EstimatePoseOfAPlanarObjectFromItsHomography) {
   ExpectPose(found.detections(0).pose(), truth, 0.5, 0.003);
   recognize.mutable_intrinsics()->set_cy(std::nan(""));
   EXPECT_EQ(Recognize(recognize, &found).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+// Rotation angle in degrees between `pose` and the truth.
+double RotationErrorDeg(const rv1::Pose& pose, const PosedScene& truth) {
+  cv::Matx33d r;
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
+  const cv::Matx33d d = r.t() * truth.rotation;
+  return std::acos(std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+}
+
+// A small textured patch in the middle of a plain board, the teabox's situation (a small face on a
+// larger object): the patch's homography leaves the tilt uncertain; with the board as CAD model
+// the pose is aligned to the board's outline.
+TEST_F(ServiceTest, EstimatePoseAlignsASmallFacesPoseToItsCadModelsEdges) {
+  cv::Mat board(256, 256, CV_8UC1, cv::Scalar(215));
+  constexpr int kPatch = 112, kAt = (256 - kPatch) / 2;
+  TexturedImage(kPatch, kPatch, 73).copyTo(board(cv::Rect(kAt, kAt, kPatch, kPatch)));
+  const PosedScene truth = PlanarSceneAt(board, {0.15, -0.1, 0.05}, {0.01, 0.01, 0.8}, 73);
+  const cv::Mat patch = board(cv::Rect(kAt, kAt, kPatch, kPatch)).clone();
+  const double half = 0.2 * kPatch / 256 / 2;  // the board is 0.2 m wide, centred at the origin
+
+  rv1::LearnObjectRequest plain = PlanarLearnRequest("patch", EncodePng(patch));
+  plain.mutable_planar()->set_width_m(2 * half);
+  rv1::LearnObjectRequest with_cad = plain;
+  with_cad.set_name("patch-on-board");
+  const double image[4][2] = {{0, 0}, {kPatch, 0}, {kPatch, kPatch}, {0, kPatch}};
+  const double cad[4][2] = {{-half, -half}, {half, -half}, {half, half}, {-half, half}};
+  for (int i = 0; i < 4; ++i) {
+    rv1::Point2& p = *with_cad.mutable_planar()->add_image_points();
+    p.set_x(image[i][0]);
+    p.set_y(image[i][1]);
+    rv1::Point3& q = *with_cad.mutable_planar()->add_cad_points();
+    q.set_x(cad[i][0]);
+    q.set_y(cad[i][1]);
+  }
+  // The board, its one face wound counter-clockwise seen from the camera's side (z < 0).
+  with_cad.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+  with_cad.mutable_planar()->mutable_cad_model()->set_data(
+      "V1\n4\n-0.1 -0.1 0\n0.1 -0.1 0\n0.1 0.1 0\n-0.1 0.1 0\n0\n0\n1\n4 0 3 2 1\n0\n0\n");
+
+  std::vector<double> errors;
+  for (const rv1::LearnObjectRequest& learn : {plain, with_cad}) {
+    rv1::LearnObjectResponse learned;
+    grpc::Status status = Learn(learn, &learned);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    rv1::EstimatePoseRequest request;
+    request.set_object_id(learned.object().id());
+    request.mutable_image()->mutable_encoded()->set_data(EncodePng(truth.scene));
+    *request.mutable_intrinsics() = Camera700();
+    grpc::ClientContext context;
+    rv1::EstimatePoseResponse response;
+    status = stub_->EstimatePose(&context, request, &response);
+    ASSERT_TRUE(status.ok()) << status.error_message();
+    ASSERT_TRUE(response.detection().present()) << learn.name();
+    ExpectPose(response.detection().pose(), truth, 15, 0.02);
+    errors.push_back(RotationErrorDeg(response.detection().pose(), truth));
+  }
+  EXPECT_LT(errors[1], 0.3);
+  EXPECT_LT(errors[1], errors[0] / 2);
 }
 
 TEST_F(ServiceTest, EstimatePoseSaysAbsentWithoutPose) {

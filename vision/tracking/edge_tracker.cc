@@ -655,4 +655,14 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
   return result;
 }
 
+absl::StatusOr<std::optional<SE3>> AlignToEdges(const CadModel& model, const PinholeCamera& camera,
+                                                const cv::Mat& gray, const SE3& pose,
+                                                const StopRequested& stop) {
+  EdgeTracker tracker(model, camera);
+  absl::StatusOr<EdgeTrackResult> tracked = tracker.Track(gray, pose, stop);
+  if (!tracked.ok()) return tracked.status();
+  if (tracked->lost) return std::nullopt;
+  return tracked->pose;
+}
+
 }  // namespace vision

@@ -6,6 +6,7 @@
 #define RECOGNITION_VISION_TRACKING_EDGE_TRACKER_H_
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -94,6 +95,14 @@ class EdgeTracker {
   EdgeTrackerOptions options_;
   std::unique_ptr<State> state_;
 };
+
+// `pose` (camera from object) moved onto the image's edges in `gray` by one frame of a fresh
+// tracker with default options: a detection's pose refined by the whole model's outline. A small
+// face's homography leaves the face's tilt uncertain by degrees; the model's edges fix it
+// (docs/results.md, issue 7). nullopt when the tracker loses the model there; errors as Track.
+absl::StatusOr<std::optional<SE3>> AlignToEdges(const CadModel& model, const PinholeCamera& camera,
+                                                const cv::Mat& gray, const SE3& pose,
+                                                const StopRequested& stop = {});
 
 }  // namespace vision
 

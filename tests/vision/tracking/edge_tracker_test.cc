@@ -145,6 +145,24 @@ TEST(EdgeTrackerTest, ABlankImageIsLost) {
   EXPECT_TRUE(result->pose.Matrix().isApprox(pose.Matrix()));
 }
 
+TEST(AlignToEdgesTest, MovesATiltedPoseOntoTheEdgesAndRefusesABlankImage) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  // A pose tilted by 2.5 degrees about the box's centre: what a small face's homography leaves.
+  const SE3 start = truth * SE3::Exp(Twist(0, 0, 0, 2.5 * kDeg, 0, 0));
+  ASSERT_GT(RotationDistanceDeg(start.rotation(), truth.rotation()), 2.4);
+  const auto aligned = AlignToEdges(box, camera, Render(box, camera, truth), start);
+  ASSERT_TRUE(aligned.ok()) << aligned.status();
+  ASSERT_TRUE(aligned->has_value());
+  EXPECT_LT(RotationDistanceDeg((*aligned)->rotation(), truth.rotation()), 0.3);
+  const auto blank =
+      AlignToEdges(box, camera, cv::Mat(kHeight, kWidth, CV_8UC1, cv::Scalar(128)), start);
+  ASSERT_TRUE(blank.ok()) << blank.status();
+  EXPECT_FALSE(blank->has_value());
+  EXPECT_FALSE(AlignToEdges(box, camera, cv::Mat(10, 10, CV_8UC1), start).ok());
+}
+
 TEST(EdgeTrackerTest, RefusesWrongImagesAndOptions) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const SE3 pose = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
