@@ -43,6 +43,7 @@ absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequ
   if (!pose_.has_value()) {
     step = Detect(gray, stop);
     if (!step.ok()) return step.status();
+    if (step->state == TrackState::kTracking) confirmations_left_ = options_.confirm_frames;
     if (step->state != TrackState::kTracking) {
       step->state = state_ == TrackState::kInitializing ? TrackState::kInitializing
                                                         : TrackState::kLost;
@@ -59,8 +60,10 @@ absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequ
                                                         : TrackState::kLost;
     } else {
       step = Tracked(*tracked);
-      if (options_.redetect_period_frames > 0 &&
-          frames_since_detection_ >= options_.redetect_period_frames) {
+      const bool confirming = confirmations_left_ > 0;
+      if (confirming) --confirmations_left_;
+      if (confirming || (options_.redetect_period_frames > 0 &&
+                         frames_since_detection_ >= options_.redetect_period_frames)) {
         absl::StatusOr<TrackStep> redetected = Detect(gray, stop);
         if (!redetected.ok()) return redetected.status();
         if (redetected->state == TrackState::kTracking && redetected->quality > step->quality) {

@@ -32,6 +32,11 @@ struct TrackSessionOptions {
   // its pose replaces the tracked one when the tracker, started there, matches more of the model:
   // a drift the tracker cannot see by itself.
   int redetect_period_frames = 0;
+  // After a detection starts tracking (the first pose, or after a loss), the detector runs again
+  // on each of this many following frames, its pose taken on the same rule: an object that comes
+  // back into view is first found while still partly hidden, at a poor pose the tracker would
+  // otherwise keep (docs/results.md, full occlusion).
+  int confirm_frames = 4;
   // Predict each frame's pose from the last two (constant velocity) instead of the last one.
   bool constant_velocity = false;
 };
@@ -71,6 +76,7 @@ class TrackSession {
   std::optional<SE3> pose_;      // the last tracked (or the given initial) pose
   SE3 velocity_;                 // pose_ = velocity_ * previous pose
   int frames_since_detection_ = 0;
+  int confirmations_left_ = 0;   // frames on which the detector runs again (confirm_frames)
 };
 
 }  // namespace vision
