@@ -119,6 +119,8 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
         ours_with([](auto& o) { o.descriptor = vision::DescriptorKind::kMagnitude; })));
     pipelines.push_back(MakeZernikePipeline(
         "ours-frontal", ours_with([](auto& o) { o.simulated_directions = 0; })));
+    pipelines.push_back(
+        MakeZernikePipeline("ours-blobs", ours_with([](auto& o) { o.blob_share = 0.25; })));
     vision::PlanarOptions paper_ratio = vision::PaperOptions();
     paper_ratio.ratio_test = vision::PlanarOptions{}.ratio_test;
     pipelines.push_back(MakeZernikePipeline("paper-ratio", paper_ratio));

@@ -315,19 +315,20 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
   absl::StatusOr<std::optional<vision::SE3>> initial =
       detector->Detector(*s.camera)(s.frames[0], {});
   if (!initial.ok()) return initial.status();
+  // The errors of a first-frame pose: rotation in degrees, translation in millimetres.
+  const auto first_frame_errors = [&](const vision::SE3& pose, double* deg, double* mm) {
+    *deg = vision::RotationDistanceDeg(pose.rotation(), s.gt[0].rotation());
+    *mm = (pose.translation() - s.gt[0].translation()).norm() * 1000;
+  };
   if (initial->has_value()) {
-    result.initial_rotation_error_deg =
-        vision::RotationDistanceDeg((*initial)->rotation(), s.gt[0].rotation());
-    result.initial_translation_error_mm =
-        ((*initial)->translation() - s.gt[0].translation()).norm() * 1000;
+    first_frame_errors(**initial, &result.initial_rotation_error_deg,
+                       &result.initial_translation_error_mm);
     absl::StatusOr<std::optional<vision::SE3>> aligned =
         vision::AlignToEdges(s.model, *s.camera, s.frames[0], **initial);
     if (!aligned.ok()) return aligned.status();
     if (aligned->has_value()) {
-      result.aligned_rotation_error_deg =
-          vision::RotationDistanceDeg((*aligned)->rotation(), s.gt[0].rotation());
-      result.aligned_translation_error_mm =
-          ((*aligned)->translation() - s.gt[0].translation()).norm() * 1000;
+      first_frame_errors(**aligned, &result.aligned_rotation_error_deg,
+                         &result.aligned_translation_error_mm);
     }
   }
   result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0]);

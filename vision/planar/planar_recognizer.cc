@@ -303,6 +303,18 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
   return guided;
 }
 
+// The strongest `max_corners` corners, then the strongest blobs, at most blob_share of that.
+std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
+                                          double blob_share) {
+  std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
+  const int max_blobs = static_cast<int>(std::lround(blob_share * max_corners));
+  if (max_blobs > 0) {
+    const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(max_blobs, kSupport);
+    points.insert(points.end(), blobs.begin(), blobs.end());
+  }
+  return points;
+}
+
 }  // namespace
 
 struct PlanarCatalogue::Index {
@@ -311,8 +323,9 @@ struct PlanarCatalogue::Index {
   std::unique_ptr<cv::flann::Index> flann;   // null when the catalogue has no features
 };
 
-std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_keypoints) {
-  return ScaleSpace(gray).DetectCorners(max_keypoints, kSupport);
+std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
+                                                 double blob_share) {
+  return InterestPoints(ScaleSpace(gray), max_corners, blob_share);
 }
 
 PlanarOptions PaperOptions() {
@@ -321,6 +334,7 @@ PlanarOptions PaperOptions() {
   o.homography = HomographyMethod::kLmeds;
   o.ratio_test = 1.0f;
   o.simulated_directions = 0;
+  o.blob_share = 0;
   return o;
 }
 
@@ -344,7 +358,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray);
   const std::vector<ScaleKeypoint> corners =
-      space.DetectCorners(options.max_model_features, kSupport);
+      InterestPoints(space, options.max_model_features, options.blob_share);
   if (static_cast<int>(corners.size()) < options.min_inliers) {
     return absl::InvalidArgumentError(absl::StrCat(
         "model image has too little texture: ", corners.size(), " interest points, at least ",
@@ -361,7 +375,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
         SimulateTilt(gray, options.simulated_tilt, 180.0 * v / options.simulated_directions);
     const ScaleSpace view_space(view.gray);
     std::vector<ScaleKeypoint> view_corners;
-    for (const ScaleKeypoint& k : view_space.DetectCorners(options.max_model_features, kSupport)) {
+    for (const ScaleKeypoint& k :
+         InterestPoints(view_space, options.max_model_features, options.blob_share)) {
       if (static_cast<int>(view_corners.size()) >= options.max_view_features) break;
       const int x = std::clamp(static_cast<int>(std::lround(k.x)), 0, view.inside.cols - 1);
       const int y = std::clamp(static_cast<int>(std::lround(k.y)), 0, view.inside.rows - 1);
@@ -451,7 +466,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   auto start = std::chrono::steady_clock::now();
   const ScaleSpace space(gray);
   const std::vector<ScaleKeypoint> corners =
-      space.DetectCorners(options.max_scene_features, kSupport);
+      InterestPoints(space, options.max_scene_features, options.blob_share);
   if (stopped()) return cancelled();
   const PlanarCatalogue::Index& index = catalogue.index();
   cv::Mat queries(static_cast<int>(corners.size()), DescriptorSize(options.descriptor), CV_32F);

@@ -31,6 +31,12 @@ struct PlanarOptions {
   HomographyMethod homography = HomographyMethod::kRansac;
   int max_scene_features = 2000;   // strongest corners kept in a scene
   int max_model_features = 1000;   // strongest corners kept when learning
+  // Blobs (scale-space Laplacian extrema) kept beside the corners, at most this share of the corner
+  // limit, so that objects with few corners (dots, soft shapes, blurred prints) still have interest
+  // points. 0, corners only, by default: at 0.25 the bench found 11 more objects of 780 (tilt 70
+  // degrees 8 -> 18 of 20) but 23 false positives instead of 2 at twice the time
+  // (docs/results.md, recog-bench planar --ablation: ours-blobs).
+  double blob_share = 0;
   float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables
   double inlier_threshold_px = 4;  // reprojection distance of an inlier, scene pixels
   int min_inliers = 8;
@@ -49,10 +55,12 @@ struct PlanarOptions {
 // Kim and Kweon as published: Zernike magnitudes and LMedS.
 PlanarOptions PaperOptions();
 
-// The interest points the recogniser describes in `gray` (CV_8UC1), strongest first, at most
-// `max_keypoints` (options.max_model_features when learning, max_scene_features in a scene). For
-// evaluation: recog-bench repeatability.
-std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_keypoints);
+// The interest points the recogniser describes in `gray` (CV_8UC1): the strongest `max_corners`
+// corners (options.max_model_features when learning, max_scene_features in a scene), then the
+// strongest blobs, at most blob_share * max_corners of them. For evaluation: recog-bench
+// repeatability.
+std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
+                                                 double blob_share = PlanarOptions{}.blob_share);
 
 // Learns a model from a frontal gray image of a planar object `width_m` metres wide.
 // INVALID_ARGUMENT if the image is empty or smaller than 32x32, width_m is not finite and > 0, or the

@@ -18,6 +18,13 @@ void BlurTo(const cv::Mat& src, cv::Mat& dst, double from, double to) {
   }
 }
 
+// Sorts strongest first and keeps at most `max_keypoints`.
+void KeepStrongest(int max_keypoints, std::vector<ScaleKeypoint>* keypoints) {
+  std::sort(keypoints->begin(), keypoints->end(),
+            [](const ScaleKeypoint& a, const ScaleKeypoint& b) { return a.response > b.response; });
+  if (static_cast<int>(keypoints->size()) > max_keypoints) keypoints->resize(max_keypoints);
+}
+
 // Octave images carry blur 1.0 in their own pixels; the camera is assumed to give 0.5.
 constexpr double kOctaveBlur = 1.0;
 
@@ -136,10 +143,82 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
       }
     }
   }
-  std::sort(corners.begin(), corners.end(),
-            [](const ScaleKeypoint& a, const ScaleKeypoint& b) { return a.response > b.response; });
-  if (static_cast<int>(corners.size()) > max_keypoints) corners.resize(max_keypoints);
+  KeepStrongest(max_keypoints, &corners);
   return corners;
+}
+
+std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double border) const {
+  std::vector<ScaleKeypoint> blobs;
+  const int levels = options_.levels_per_octave;
+  const double r = options_.max_blob_edge_ratio;
+  const double max_edge = (r + 1) * (r + 1) / r;
+  std::vector<cv::Mat> normalised(levels + 2);  // levels -1 .. levels_per_octave
+  for (int o = 0; o < octaves(); ++o) {
+    for (int l = -1; l <= levels; ++l) {
+      const double d = derivation(l);
+      cv::Laplacian(image(o, l), normalised[l + 1], CV_32F, 1, d * d, 0, cv::BORDER_REFLECT_101);
+    }
+    for (int l = 0; l < levels; ++l) {
+      const cv::Mat& below = normalised[l];
+      const cv::Mat& here = normalised[l + 1];
+      const cv::Mat& above = normalised[l + 2];
+      const cv::Mat& img = image(o, l);
+      const double integration = sigma(l);
+      const int margin = std::max(1, static_cast<int>(std::ceil(border * integration)));
+      for (int y = margin; y < here.rows - margin; ++y) {
+        const float* row = here.ptr<float>(y);
+        for (int x = margin; x < here.cols - margin; ++x) {
+          const float v = row[x];
+          if (std::abs(v) < options_.min_blob_response) continue;
+          // A strict extremum of the same sign among its 26 neighbours (ties are not extrema).
+          const float sign = v > 0 ? 1.f : -1.f;
+          bool extremum = true;
+          for (const cv::Mat* m : {&below, &here, &above}) {
+            for (int dy = -1; dy <= 1 && extremum; ++dy) {
+              const float* n = m->ptr<float>(y + dy);
+              for (int dx = -1; dx <= 1; ++dx) {
+                if (m == &here && dx == 0 && dy == 0) continue;
+                if (sign * n[x + dx] >= sign * v) {
+                  extremum = false;
+                  break;
+                }
+              }
+            }
+            if (!extremum) break;
+          }
+          if (!extremum) continue;
+          // Reject edges: the ratio of the image's principal curvatures at the blob's scale.
+          const float* i0 = img.ptr<float>(y);
+          const float* iu = img.ptr<float>(y - 1);
+          const float* id = img.ptr<float>(y + 1);
+          const double hxx = i0[x - 1] - 2.0 * i0[x] + i0[x + 1];
+          const double hyy = iu[x] - 2.0 * i0[x] + id[x];
+          const double hxy = 0.25 * (id[x + 1] - id[x - 1] - iu[x + 1] + iu[x - 1]);
+          const double det = hxx * hyy - hxy * hxy;
+          if (det <= 0 || (hxx + hyy) * (hxx + hyy) >= max_edge * det) continue;
+          // Sub-pixel position from a parabola through the response on each axis.
+          const float* up = here.ptr<float>(y - 1);
+          const float* down = here.ptr<float>(y + 1);
+          const float cxx = sign * (row[x - 1] - 2 * v + row[x + 1]);
+          const float cyy = sign * (up[x] - 2 * v + down[x]);
+          const float ox =
+              cxx < 0 ? std::clamp(0.5f * sign * (row[x - 1] - row[x + 1]) / cxx, -0.5f, 0.5f) : 0;
+          const float oy =
+              cyy < 0 ? std::clamp(0.5f * sign * (up[x] - down[x]) / cyy, -0.5f, 0.5f) : 0;
+          ScaleKeypoint b;
+          b.x = static_cast<float>(ToInput(x + ox, o));
+          b.y = static_cast<float>(ToInput(y + oy, o));
+          b.sigma = static_cast<float>(ToInput(integration, o));
+          b.response = std::abs(v);
+          b.octave = o;
+          b.level = l;
+          blobs.push_back(b);
+        }
+      }
+    }
+  }
+  KeepStrongest(max_keypoints, &blobs);
+  return blobs;
 }
 
 }  // namespace vision

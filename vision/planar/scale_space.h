@@ -1,5 +1,7 @@
 // Harris corners in a Gaussian scale space with characteristic-scale selection (Harris-Laplace,
-// Mikolajczyk and Schmid 2001), the interest points of Kim and Kweon section III-B.
+// Mikolajczyk and Schmid 2001), the interest points of Kim and Kweon section III-B; and blobs,
+// extrema of the scale-normalised Laplacian in space and scale (Lindeberg 1998), for objects whose
+// texture has few corners (dots, soft shapes, blurred prints).
 #ifndef RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_
 #define RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_
 
@@ -16,6 +18,8 @@ struct ScaleSpaceOptions {
   double harris_k = 0.04;
   double min_response = 1e-7;   // scale-normalised Harris response on [0, 1] intensities
   int min_octave_size = 24;     // octaves stop when the short side would be smaller
+  double min_blob_response = 0.03;  // |sigma_D^2 (Lxx + Lyy)| on [0, 1] intensities
+  double max_blob_edge_ratio = 10;  // principal curvature ratio above which a blob is an edge
 };
 
 struct ScaleKeypoint {
@@ -49,6 +53,13 @@ class ScaleSpace {
   // neighbouring levels, strongest first, at most `max_keypoints`, at least `border` input pixels times
   // their sigma inside the image.
   std::vector<ScaleKeypoint> DetectCorners(int max_keypoints, double border) const;
+
+  // Blobs: extrema (either sign) of the scale-normalised Laplacian over the 3x3x3 neighbourhood in
+  // space and neighbouring levels, at least min_blob_response strong and not elongated along an
+  // edge (Hessian ratio test, Lowe 2004), strongest first, at most `max_keypoints`, at least
+  // `border` sigmas inside the image. `sigma` is the level's integration scale, as for corners, so
+  // both kinds are described alike.
+  std::vector<ScaleKeypoint> DetectBlobs(int max_keypoints, double border) const;
 
  private:
   ScaleSpaceOptions options_;

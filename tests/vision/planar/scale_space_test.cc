@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "tests/test_data.h"
 
@@ -50,6 +51,47 @@ TEST(ScaleSpace, CornersOfAHalfTurnedPictureCoincideAtEveryOctave) {
     ASSERT_GE(count[octave], 5) << "octave " << octave;
     EXPECT_GE(matched[octave], 0.9 * count[octave])
         << "octave " << octave << ": " << matched[octave] << " of " << count[octave];
+  }
+}
+
+// Gaussian dots of standard deviation s: one blob at each centre, at the level whose derivation
+// scale is nearest s (the scale-normalised Laplacian of such a dot peaks at sigma_D = s), and none
+// along a long bright bar, an edge on both sides whose Laplacian is as strong as the dots'.
+TEST(ScaleSpace, BlobsSitOnDotsAtTheirScaleAndNotOnABar) {
+  cv::Mat image(240, 320, CV_32F, cv::Scalar(60));
+  const std::vector<cv::Point2d> dots = {{60.3, 70.6}, {150.0, 60.0}, {250.7, 80.2}};
+  const double s = 5.0;
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      for (const cv::Point2d& c : dots) {
+        const double r2 = (x - c.x) * (x - c.x) + (y - c.y) * (y - c.y);
+        image.at<float>(y, x) += static_cast<float>(150 * std::exp(-r2 / (2 * s * s)));
+      }
+    }
+  }
+  cv::rectangle(image, cv::Rect(40, 170, 240, 4), cv::Scalar(200), cv::FILLED);
+  // Noise breaks the ties along the bar's ridge, where a noise-free Laplacian has no strict extremum.
+  cv::Mat noise(image.size(), CV_32F);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 2);
+  cv::Mat gray;
+  cv::Mat(image + noise).convertTo(gray, CV_8U);
+  const ScaleSpace space(gray);
+  const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(100, 1.0);
+  for (const cv::Point2d& c : dots) {
+    int found = 0;
+    for (const ScaleKeypoint& b : blobs) {
+      if (std::hypot(b.x - c.x, b.y - c.y) > 0.5) continue;
+      ++found;
+      const double derivation = space.derivation(b.level) * std::ldexp(1.0, b.octave);
+      EXPECT_LT(std::abs(std::log2(derivation / s)), 0.5 / 3 + 0.05)
+          << "derivation scale " << derivation << " for a dot of " << s;
+    }
+    EXPECT_EQ(found, 1) << "dot at " << c;
+  }
+  for (const ScaleKeypoint& b : blobs) {
+    const bool on_bar = b.y > 160 && b.y < 184 && b.x > 60 && b.x < 260;
+    EXPECT_FALSE(on_bar) << "blob on the bar at " << b.x << ", " << b.y;
   }
 }
 
