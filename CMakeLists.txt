@@ -18,7 +18,7 @@ find_package(gRPC CONFIG REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d flann calib3d)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # PCL reads mesh and cloud files (vision/shape/); its config needs C enabled (see above).
-find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search features)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search features registration)
 find_package(SQLite3 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)

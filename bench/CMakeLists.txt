@@ -21,14 +21,15 @@ target_link_libraries(recog_bench_planar
   PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio opencv_features2d opencv_flann opencv_calib3d
           absl::str_format)
 
-# The 3D suite: synthetic depth scenes, Mian/Stanford loaders, OpenCV's PPF3DDetector as the peer.
-# PCL (for the Kinect PCD) stays private like in vision/.
+# The 3D suite: synthetic depth scenes, Mian/Stanford loaders, OpenCV's PPF3DDetector and PCL's
+# PPFRegistration as the peers. PCL (for the Kinect PCD) stays private like in vision/.
 add_library(recog_bench_ppf STATIC
   ppf_scenes.cc
   ppf_datasets.cc
   ppf_eval.cc
   ppf_opencv_pipeline.cc
   ppf_ours_pipeline.cc
+  ppf_pcl_pipeline.cc
   ppf_runner.cc)
 target_include_directories(recog_bench_ppf PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(recog_bench_ppf PRIVATE ${PCL_INCLUDE_DIRS})

@@ -13,6 +13,7 @@
 #include "bench/json_writer.h"
 #include "bench/ppf_datasets.h"
 #include "bench/ppf_opencv_pipeline.h"
+#include "bench/ppf_pcl_pipeline.h"
 #include "bench/ppf_pipeline.h"
 #include "bench/ppf_scenes.h"
 #include "bench/ppf_ours_pipeline.h"
@@ -201,6 +202,8 @@ Pipelines MainPipelines(const PpfBenchOptions& options, PpfBenchResult* result) 
     p.list.push_back(MakeOpenCvPpfPipeline(
         "opencv-sample", {.sampling_step = 0.025, .distance_step = 0.025}));
   }
+  // Only when asked for by name: PCL's PPFRegistration, a second peer (one pose per scene).
+  if (Wanted(options, "pcl")) p.list.push_back(MakePclPpfPipeline("pcl"));
   // Ablation, only when asked for by name: background planes kept as evidence.
   if (Wanted(options, "ours-with-planes")) {
     p.list.push_back(

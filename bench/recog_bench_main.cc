@@ -100,7 +100,9 @@ constexpr std::string_view kUsage =
     "                      the 12k rs1), recall vs ms, in the JSON under \"sweep\"\n"
     "  --pipeline NAME     run only this pipeline (repeatable; default both); also\n"
     "                      ours-with-planes: ours with background planes kept as evidence;\n"
-    "                      opencv-sample: the peer trained at 0.025 as its sample does\n"
+    "                      opencv-sample: the peer trained at 0.025 as its sample does;\n"
+    "                      pcl: PCL's PPFRegistration as its ppf_object_recognition app\n"
+    "                      runs it (one pose, not decisive)\n"
     "  --model/--scene/--gt  one Mian-format case (PLY with normals, .xf p_scene = T p_model)\n"
     "  --units mm|m        of those files (default mm)\n"
     "\n"
@@ -233,8 +235,9 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
       if (a == "--scene") options.scene = v;
       if (a == "--gt") options.gt = v;
       if (a == "--pipeline") {
-        if (v != "ours" && v != "opencv" && v != "opencv-sample" && v != "ours-with-planes") {
-          return Usage("--pipeline is ours, opencv, opencv-sample or ours-with-planes");
+        if (v != "ours" && v != "opencv" && v != "opencv-sample" && v != "ours-with-planes" &&
+            v != "pcl") {
+          return Usage("--pipeline is ours, opencv, opencv-sample, ours-with-planes or pcl");
         }
         pipelines.emplace_back(v);
       }
