@@ -303,13 +303,14 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
   return guided;
 }
 
-// The strongest `max_corners` corners, then the strongest blobs, at most blob_share of that.
+// The strongest `max_corners` corners, then the strongest blobs that repeat none of them, at most
+// blob_share of that.
 std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
                                           double blob_share) {
   std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
   const int max_blobs = static_cast<int>(std::lround(blob_share * max_corners));
   if (max_blobs > 0) {
-    const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(max_blobs, kSupport);
+    const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(max_blobs, kSupport, points);
     points.insert(points.end(), blobs.begin(), blobs.end());
   }
   return points;

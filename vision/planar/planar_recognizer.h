@@ -33,8 +33,8 @@ struct PlanarOptions {
   int max_model_features = 1000;   // strongest corners kept when learning
   // Blobs (scale-space Laplacian extrema) kept beside the corners, at most this share of the corner
   // limit, so that objects with few corners (dots, soft shapes, blurred prints) still have interest
-  // points. 0, corners only, by default: at 0.25 the bench found 11 more objects of 780 (tilt 70
-  // degrees 8 -> 18 of 20) but 23 false positives instead of 2 at twice the time
+  // points. 0, corners only, by default: at 0.25 the bench found 15 more objects of 780 (tilt 70
+  // degrees 8 -> 19 of 20) but 5 false positives instead of 2 at twice the time
   // (docs/results.md, recog-bench planar --ablation: ours-blobs).
   double blob_share = 0;
   float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables

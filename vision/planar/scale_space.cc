@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -147,7 +148,8 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
   return corners;
 }
 
-std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double border) const {
+std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double border,
+                                                   const std::vector<ScaleKeypoint>& taken) const {
   std::vector<ScaleKeypoint> blobs;
   const int levels = options_.levels_per_octave;
   const double r = options_.max_blob_edge_ratio;
@@ -217,8 +219,25 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double bor
       }
     }
   }
-  KeepStrongest(max_keypoints, &blobs);
-  return blobs;
+  // One blob is often an extremum at the last level of an octave and the first of the next, and a
+  // small dot is a corner too: a scene's point and a model's would then pair twice and count as
+  // two inliers. A blob is dropped when a stronger one or a taken point lies at a neighbouring
+  // scale within half the smaller scale.
+  KeepStrongest(std::numeric_limits<int>::max(), &blobs);
+  const double neighbouring_scales = std::pow(2.0, 1.0 / levels) * 1.05;
+  const auto repeats = [&](const ScaleKeypoint& b, const std::vector<ScaleKeypoint>& points) {
+    return std::any_of(points.begin(), points.end(), [&](const ScaleKeypoint& k) {
+      const double ratio = std::max(b.sigma, k.sigma) / std::min(b.sigma, k.sigma);
+      return ratio <= neighbouring_scales &&
+             std::hypot(b.x - k.x, b.y - k.y) <= 0.5 * std::min(b.sigma, k.sigma);
+    });
+  };
+  std::vector<ScaleKeypoint> distinct;
+  for (const ScaleKeypoint& b : blobs) {
+    if (static_cast<int>(distinct.size()) >= max_keypoints) break;
+    if (!repeats(b, distinct) && !repeats(b, taken)) distinct.push_back(b);
+  }
+  return distinct;
 }
 
 }  // namespace vision

@@ -57,9 +57,11 @@ class ScaleSpace {
   // Blobs: extrema (either sign) of the scale-normalised Laplacian over the 3x3x3 neighbourhood in
   // space and neighbouring levels, at least min_blob_response strong and not elongated along an
   // edge (Hessian ratio test, Lowe 2004), strongest first, at most `max_keypoints`, at least
-  // `border` sigmas inside the image. `sigma` is the level's integration scale, as for corners, so
-  // both kinds are described alike.
-  std::vector<ScaleKeypoint> DetectBlobs(int max_keypoints, double border) const;
+  // `border` sigmas inside the image. A blob that repeats a stronger one or a point of `taken`
+  // (the same place, within half the smaller scale, at a neighbouring scale) is left out. `sigma`
+  // is the level's integration scale, as for corners, so both kinds are described alike.
+  std::vector<ScaleKeypoint> DetectBlobs(int max_keypoints, double border,
+                                         const std::vector<ScaleKeypoint>& taken = {}) const;
 
  private:
   ScaleSpaceOptions options_;

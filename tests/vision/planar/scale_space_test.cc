@@ -55,9 +55,10 @@ TEST(ScaleSpace, CornersOfAHalfTurnedPictureCoincideAtEveryOctave) {
 }
 
 // Gaussian dots of standard deviation s: one blob at each centre, at the level whose derivation
-// scale is nearest s (the scale-normalised Laplacian of such a dot peaks at sigma_D = s), and none
-// along a long bright bar, an edge on both sides whose Laplacian is as strong as the dots'.
-TEST(ScaleSpace, BlobsSitOnDotsAtTheirScaleAndNotOnABar) {
+// scale is nearest s (the scale-normalised Laplacian of such a dot peaks at sigma_D = s), none where
+// a point is already taken, and none along a long bright bar, an edge on both sides whose
+// Laplacian is as strong as the dots'.
+TEST(ScaleSpace, BlobsSitOnDotsAtTheirScaleNotOnABarNorOnTakenPoints) {
   cv::Mat image(240, 320, CV_32F, cv::Scalar(60));
   const std::vector<cv::Point2d> dots = {{60.3, 70.6}, {150.0, 60.0}, {250.7, 80.2}};
   const double s = 5.0;
@@ -88,6 +89,16 @@ TEST(ScaleSpace, BlobsSitOnDotsAtTheirScaleAndNotOnABar) {
           << "derivation scale " << derivation << " for a dot of " << s;
     }
     EXPECT_EQ(found, 1) << "dot at " << c;
+  }
+  // A point already taken at the first dot's place and scale (a corner there) takes its blob.
+  ASSERT_FALSE(blobs.empty());
+  ScaleKeypoint taken;
+  for (const ScaleKeypoint& b : blobs) {
+    if (std::hypot(b.x - dots[0].x, b.y - dots[0].y) <= 0.5) taken = b;
+  }
+  taken.x += 1;
+  for (const ScaleKeypoint& b : space.DetectBlobs(100, 1.0, {taken})) {
+    EXPECT_GT(std::hypot(b.x - dots[0].x, b.y - dots[0].y), 0.5 * b.sigma);
   }
   for (const ScaleKeypoint& b : blobs) {
     const bool on_bar = b.y > 160 && b.y < 184 && b.x > 60 && b.x < 260;
