@@ -465,15 +465,18 @@ rv1::CameraIntrinsics Camera700() {
   return k;
 }
 
-void ExpectPose(const rv1::Pose& pose, const PosedScene& truth, double max_deg, double max_m) {
-  ASSERT_EQ(pose.rotation_size(), 9);
-  ASSERT_EQ(pose.translation_size(), 3);
+// Rotation angle in degrees between `pose` and the truth.
+double RotationErrorDeg(const rv1::Pose& pose, const PosedScene& truth) {
   cv::Matx33d r;
   for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
   const cv::Matx33d d = r.t() * truth.rotation;
-  const double angle =
-      std::acos(std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
-  EXPECT_LT(angle, max_deg);
+  return std::acos(std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+}
+
+void ExpectPose(const rv1::Pose& pose, const PosedScene& truth, double max_deg, double max_m) {
+  ASSERT_EQ(pose.rotation_size(), 9);
+  ASSERT_EQ(pose.translation_size(), 3);
+  EXPECT_LT(RotationErrorDeg(pose, truth), max_deg);
   const cv::Vec3d t(pose.translation(0), pose.translation(1), pose.translation(2));
   EXPECT_LT(cv::norm(t - truth.translation), max_m);
 }
@@ -508,14 +511,6 @@ TEST_F(ServiceTest, EstimatePoseOfAPlanarObjectFromItsHomography) {
   ExpectPose(found.detections(0).pose(), truth, 0.5, 0.003);
   recognize.mutable_intrinsics()->set_cy(std::nan(""));
   EXPECT_EQ(Recognize(recognize, &found).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-}
-
-// Rotation angle in degrees between `pose` and the truth.
-double RotationErrorDeg(const rv1::Pose& pose, const PosedScene& truth) {
-  cv::Matx33d r;
-  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = pose.rotation(i);
-  const cv::Matx33d d = r.t() * truth.rotation;
-  return std::acos(std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
 }
 
 // A small textured patch in the middle of a plain board, the teabox's situation (a small face on a
