@@ -63,23 +63,18 @@ void DetectionToProto(const vision::PlanarDetection& d, rv1::Detection& out) {
 }
 
 // Sets `out.pose` from a present detection of `model` seen by `camera` in `gray`; leaves it empty
-// when the homography gives no pose in front of the camera. With a CAD model, the homography's
-// pose is then aligned to the image's edges (as a track stream's first answer is), unless the
-// edges do not confirm it.
-absl::Status SetPose(const vision::PlanarModel& model, const vision::PlanarDetection& d,
-                     const vision::PinholeCamera& camera, const cv::Mat& gray,
-                     const vision::StopRequested& stop, rv1::Detection& out) {
+// when the homography gives no pose in front of the camera. With the model's CAD model `cad`
+// (StoredCadModel; null without one), the homography's pose is then aligned to the image's edges
+// (as a track stream's first answer is), unless the edges do not confirm it.
+absl::Status SetPose(const vision::PlanarModel& model, const vision::CadModel* cad,
+                     const vision::PlanarDetection& d, const vision::PinholeCamera& camera,
+                     const cv::Mat& gray, const vision::StopRequested& stop, rv1::Detection& out) {
   absl::StatusOr<vision::PlanarObjectFrame> frame = vision::PlanarObjectFrame::Create(model);
   if (!frame.ok()) return frame.status();
   absl::StatusOr<vision::PlanarPose> pose = vision::EstimatePlanarPose(*frame, d, camera);
   if (!pose.ok()) return absl::OkStatus();
   vision::SE3 camera_from_object = pose->camera_from_object;
-  if (!model.cad_model.empty() && model.cad_format == "cao") {
-    absl::StatusOr<vision::CadModel> cad = vision::ParseCao(model.cad_model);
-    if (!cad.ok()) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("the object's CAD model: ", std::string(cad.status().message())));
-    }
+  if (cad != nullptr) {
     absl::StatusOr<std::optional<vision::SE3>> aligned =
         vision::AlignToEdges(*cad, camera, gray, camera_from_object, stop);
     if (!aligned.ok()) return aligned.status();
@@ -264,6 +259,8 @@ class PlanarFamily final : public ModelFamily {
 
     std::unordered_map<std::string_view, const store::CatalogueEntry*> by_id;
     for (const store::CatalogueEntry& e : entries) by_id.emplace(e.object.id, &e);
+    // Each posed object's CAD model, parsed once for all its instances.
+    std::unordered_map<int, std::optional<vision::CadModel>> cads;
     for (const vision::PlanarDetection& d : result->detections) {
       const vision::PlanarCatalogueEntry& entry =
           (*catalogue)->entries().at(static_cast<size_t>(d.entry));
@@ -271,7 +268,15 @@ class PlanarFamily final : public ModelFamily {
       SetObjectRef(*by_id.at(entry.key), out);
       DetectionToProto(d, out);
       if (camera.has_value() && d.present) {
-        if (absl::Status s = SetPose(*entry.model, d, *camera, *gray, call.stop, out); !s.ok()) {
+        auto cad = cads.find(d.entry);
+        if (cad == cads.end()) {
+          absl::StatusOr<std::optional<vision::CadModel>> parsed = StoredCadModel(*entry.model);
+          if (!parsed.ok()) return parsed.status();
+          cad = cads.emplace(d.entry, *std::move(parsed)).first;
+        }
+        const vision::CadModel* cad_model = cad->second.has_value() ? &*cad->second : nullptr;
+        if (absl::Status s = SetPose(*entry.model, cad_model, d, *camera, *gray, call.stop, out);
+            !s.ok()) {
           return s;
         }
       }
@@ -316,12 +321,18 @@ class PlanarFamily final : public ModelFamily {
     timings.set_match_ms(result->timings.match_ms);
     timings.set_verify_ms(result->timings.verify_ms);
 
+    absl::StatusOr<std::optional<vision::CadModel>> cad = StoredCadModel(model);
+    if (!cad.ok()) return cad.status();
+    const vision::CadModel* cad_model = cad->has_value() ? &**cad : nullptr;
     for (const vision::PlanarDetection& d : result->detections) {
       rv1::Detection& out = d.present ? *response.add_instances() : *response.mutable_detection();
       SetObjectRef(entry, out);
       DetectionToProto(d, out);
       if (d.present) {
-        if (absl::Status s = SetPose(model, d, *camera, *gray, call.stop, out); !s.ok()) return s;
+        if (absl::Status s = SetPose(model, cad_model, d, *camera, *gray, call.stop, out);
+            !s.ok()) {
+          return s;
+        }
       }
     }
     if (response.instances_size() > 0) *response.mutable_detection() = response.instances(0);

@@ -110,19 +110,26 @@ class PlanarFrameTracker final : public FrameTracker {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
-    std::shared_ptr<const vision::PlanarCatalogue> catalogue, const rv1::TrackRequest& first,
-    int64_t max_image_pixels) {
-  const vision::PlanarModel& model = *catalogue->entries().front().model;
-  if (model.cad_model.empty() || model.cad_format != "cao") {
-    return absl::FailedPreconditionError(
-        "the object has no CAD model to track: learn it with planar.cad_model (a ViSP .cao) and "
-        "the 4 image_points and cad_points that tie the picture to it");
-  }
+absl::StatusOr<std::optional<vision::CadModel>> StoredCadModel(const vision::PlanarModel& model) {
+  if (model.cad_model.empty() || model.cad_format != "cao") return std::nullopt;
   absl::StatusOr<vision::CadModel> cad = vision::ParseCao(model.cad_model);
   if (!cad.ok()) {
     return absl::FailedPreconditionError(
         absl::StrCat("the object's CAD model: ", std::string(cad.status().message())));
+  }
+  return *std::move(cad);
+}
+
+absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
+    std::shared_ptr<const vision::PlanarCatalogue> catalogue, const rv1::TrackRequest& first,
+    int64_t max_image_pixels) {
+  const vision::PlanarModel& model = *catalogue->entries().front().model;
+  absl::StatusOr<std::optional<vision::CadModel>> cad = StoredCadModel(model);
+  if (!cad.ok()) return cad.status();
+  if (!cad->has_value()) {
+    return absl::FailedPreconditionError(
+        "the object has no CAD model to track: learn it with planar.cad_model (a ViSP .cao) and "
+        "the 4 image_points and cad_points that tie the picture to it");
   }
   absl::StatusOr<vision::PlanarObjectFrame> object_frame = vision::PlanarObjectFrame::Create(model);
   if (!object_frame.ok()) return absl::FailedPreconditionError(object_frame.status().message());
@@ -142,7 +149,7 @@ absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
   vision::TrackSessionOptions options;
   options.redetect_period_frames = static_cast<int>(first.redetect_period_frames());
   return std::make_unique<PlanarFrameTracker>(std::move(catalogue), *std::move(object_frame),
-                                              *std::move(cad), first.intrinsics(), initial,
+                                              std::move(**cad), first.intrinsics(), initial,
                                               options, max_image_pixels);
 }
 

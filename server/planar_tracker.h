@@ -6,13 +6,20 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 
 #include "absl/status/statusor.h"
 #include "recognition/v1/recognition.pb.h"
 #include "server/model_family.h"
+#include "vision/planar/planar_model.h"
 #include "vision/planar/planar_recognizer.h"
+#include "vision/tracking/cad_model.h"
 
 namespace server {
+
+// The CAD model `model` was learned with, parsed; nullopt when it has none edge tracking follows
+// (no CAD model, or not a .cao). FAILED_PRECONDITION when the stored text does not parse.
+absl::StatusOr<std::optional<vision::CadModel>> StoredCadModel(const vision::PlanarModel& model);
 
 // A tracker of the catalogue's single entry (a planar model with a CAD model and its 4 CAD
 // correspondences) for the stream `first` opens. INVALID_ARGUMENT for missing or bad intrinsics or

@@ -354,10 +354,9 @@ class RangeImage {
   }
   // The cell of p, or -1 outside the window or behind the sensor.
   int Cell(const Eigen::Vector3f& p) const {
-    if (p.z() <= 0 || width_ == 0) return -1;
-    const float u = (p.x() / p.z() - u0_) / cell_, v = (p.y() / p.z() - v0_) / cell_;
-    if (!(u >= 0 && v >= 0 && u < width_ && v < height_)) return -1;
-    return static_cast<int>(v) * width_ + static_cast<int>(u);
+    int x, y;
+    if (!CellXY(p, &x, &y) || x < 0 || y < 0 || x >= width_ || y >= height_) return -1;
+    return y * width_ + x;
   }
   float Range(int c) const { return c < 0 ? std::numeric_limits<float>::infinity() : range_[c]; }
   // The cell column and row of p, which may lie outside the window; false behind the sensor or
