@@ -12,8 +12,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "vision/tracking/model_view.h"
 
 namespace vision {
+
+using namespace tracking_internal;  // NOLINT(build/namespaces): the tracker is built on the model view
+
 namespace {
 
 constexpr int kMaxSearchRange = 64;
@@ -28,132 +32,6 @@ constexpr int kBisections = 10;
 // Step (pixels) at which VisibleEdges samples the visibility of an edge before bisecting.
 constexpr double kVisibilityStepPx = 2;
 
-// ---- Pose-independent geometry of the model.
-
-struct Face {
-  Eigen::Vector3d normal;                // unit, outward, object frame
-  double offset = 0;                     // normal . x on the plane
-  Eigen::Vector3d u, v;                  // orthonormal basis of the plane
-  std::vector<Eigen::Vector2d> polygon;  // the vertices in (u, v)
-  std::vector<int> vertices;
-};
-
-struct Edge {
-  int a = 0, b = 0;        // model points, a < b: the normal's orientation follows a -> b
-  std::vector<int> faces;  // the faces it borders; empty for a free line
-};
-
-struct Geometry {
-  std::vector<Face> faces;
-  std::vector<Edge> edges;
-};
-
-Geometry BuildGeometry(const CadModel& model) {
-  Geometry g;
-  for (const std::vector<int>& vertices : model.faces) {
-    Face f;
-    f.vertices = vertices;
-    Eigen::Vector3d newell = Eigen::Vector3d::Zero(), centroid = Eigen::Vector3d::Zero();
-    for (size_t i = 0; i < vertices.size(); ++i) {
-      const Eigen::Vector3d& p = model.points[vertices[i]];
-      newell += p.cross(model.points[vertices[(i + 1) % vertices.size()]]);
-      centroid += p / static_cast<double>(vertices.size());
-    }
-    f.normal = newell.normalized();
-    f.offset = f.normal.dot(centroid);
-    f.u = f.normal.unitOrthogonal();
-    f.v = f.normal.cross(f.u);
-    for (int i : vertices)
-      f.polygon.emplace_back(f.u.dot(model.points[i]), f.v.dot(model.points[i]));
-    g.faces.push_back(std::move(f));
-  }
-  // Faces of each edge, by a sorted list of (edge, face).
-  std::vector<std::pair<std::array<int, 2>, int>> borders;
-  for (int fi = 0; fi < static_cast<int>(model.faces.size()); ++fi) {
-    const std::vector<int>& v = model.faces[fi];
-    for (size_t i = 0; i < v.size(); ++i) {
-      const int a = v[i], b = v[(i + 1) % v.size()];
-      borders.push_back({{std::min(a, b), std::max(a, b)}, fi});
-    }
-  }
-  std::sort(borders.begin(), borders.end());
-  for (const std::array<int, 2>& key : CadEdges(model)) {
-    Edge e;
-    e.a = key[0];
-    e.b = key[1];
-    auto it = std::lower_bound(borders.begin(), borders.end(), std::make_pair(key, -1));
-    for (; it != borders.end() && it->first == key; ++it) e.faces.push_back(it->second);
-    // Between two coplanar faces (a triangulated polygon) there is no crease to see.
-    if (e.faces.size() == 2 &&
-        g.faces[e.faces[0]].normal.dot(g.faces[e.faces[1]].normal) > 1 - 1e-9) {
-      continue;
-    }
-    g.edges.push_back(std::move(e));
-  }
-  return g;
-}
-
-bool InsidePolygon(const Eigen::Vector2d& q, const std::vector<Eigen::Vector2d>& polygon) {
-  bool inside = false;
-  if (polygon.size() < 3) return false;
-  for (size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
-    const Eigen::Vector2d& a = polygon[i];
-    const Eigen::Vector2d& b = polygon[j];
-    if ((a.y() > q.y()) != (b.y() > q.y()) &&
-        q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x()) {
-      inside = !inside;
-    }
-  }
-  return inside;
-}
-
-// Pixel of a camera-frame point without lens distortion: clipping and visibility work on straight
-// lines; the distorted pixel is only needed where the image is read.
-Eigen::Vector2d Pinhole(const PinholeCamera& c, const Eigen::Vector3d& p) {
-  return {c.fx() * p.x() / p.z() + c.cx(), c.fy() * p.y() / p.z() + c.cy()};
-}
-
-// ---- The model seen at one pose, by one (pyramid level's) camera.
-
-struct View {
-  const Geometry* geometry = nullptr;
-  const CadModel* model = nullptr;
-  const PinholeCamera* camera = nullptr;
-  SE3 pose;
-  Eigen::Vector3d centre;              // the camera centre in the object frame
-  std::vector<uint8_t> front;          // per face: the camera sees its outer side
-  std::vector<Eigen::Vector4d> boxes;  // per face: pinhole-pixel bounds (x0, y0, x1, y1)
-};
-
-void BuildView(const Geometry& g, const CadModel& model, const PinholeCamera& camera,
-               const SE3& pose, View* view) {
-  view->geometry = &g;
-  view->model = &model;
-  view->camera = &camera;
-  view->pose = pose;
-  view->centre = -(pose.rotation().transpose() * pose.translation());
-  view->front.resize(g.faces.size());
-  view->boxes.resize(g.faces.size());
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  for (size_t f = 0; f < g.faces.size(); ++f) {
-    const Face& face = g.faces[f];
-    view->front[f] = face.normal.dot(view->centre) > face.offset;
-    // A face reaching behind the camera has no finite image bounds: it may cover any pixel.
-    Eigen::Vector4d box(kInf, kInf, -kInf, -kInf);
-    for (int i : face.vertices) {
-      const Eigen::Vector3d p = pose * model.points[i];
-      if (p.z() <= 1e-9) {
-        box = Eigen::Vector4d(-kInf, -kInf, kInf, kInf);
-        break;
-      }
-      const Eigen::Vector2d q = Pinhole(camera, p);
-      box = Eigen::Vector4d(std::min(box[0], q.x()), std::min(box[1], q.y()),
-                            std::max(box[2], q.x()), std::max(box[3], q.y()));
-    }
-    view->boxes[f] = box + Eigen::Vector4d(-1, -1, 1, 1);
-  }
-}
-
 // An edge can show when a face it borders looks at the camera (a free line always can).
 bool Candidate(const View& view, const Edge& e) {
   if (e.faces.empty()) return true;
@@ -163,33 +41,6 @@ bool Candidate(const View& view, const Edge& e) {
   return false;
 }
 
-// Hidden-line removal by ray casting. The models tracked here have tens of faces, so testing the
-// ray from the camera to each sample against every face (after a bounding-box reject) costs a few
-// microseconds a frame; a z-buffer would cost a raster pass over the object's image area each pose
-// and quantise depth at the very silhouettes the tracker needs. `x` is in the object frame,
-// `pixel` its pinhole pixel.
-bool Occluded(const View& view, const Edge& e, const Eigen::Vector3d& x,
-              const Eigen::Vector2d& pixel) {
-  const std::vector<Face>& faces = view.geometry->faces;
-  const Eigen::Vector3d d = x - view.centre;
-  for (int f = 0; f < static_cast<int>(faces.size()); ++f) {
-    const Eigen::Vector4d& box = view.boxes[f];
-    if (pixel.x() < box[0] || pixel.y() < box[1] || pixel.x() > box[2] || pixel.y() > box[3]) {
-      continue;
-    }
-    if (std::find(e.faces.begin(), e.faces.end(), f) != e.faces.end()) continue;
-    const Face& face = faces[f];
-    const double denom = face.normal.dot(d);
-    if (denom == 0) continue;
-    const double s = (face.offset - face.normal.dot(view.centre)) / denom;
-    // Only a plane strictly between the camera and the point hides it; a face through the point
-    // itself (a corner's neighbour) does not.
-    if (!(s > 0 && s < 1 - 1e-7)) continue;
-    const Eigen::Vector3d h = view.centre + s * d;
-    if (InsidePolygon(Eigen::Vector2d(face.u.dot(h), face.v.dot(h)), face.polygon)) return true;
-  }
-  return false;
-}
 
 // An edge cut to z >= near and to an image rectangle: the image parameter u in [u0, u1] runs
 // along the straight pinhole projection q0 -> q1 of the near-clipped 3-D segment p0 -> p1.
@@ -248,7 +99,7 @@ Eigen::Vector3d EdgePoint(const View& view, const Edge& e, double t) {
 
 bool VisibleAt(const View& view, const Edge& e, const Span& span, double u) {
   const Eigen::Vector3d x = EdgePoint(view, e, span.EdgeParameter(u));
-  return !Occluded(view, e, x, Pinhole(*view.camera, view.pose * x));
+  return !Hidden(view, x, Pinhole(*view.camera, view.pose * x), e.faces);
 }
 
 void AppendVisibleSegments(const View& view, double near, std::vector<ImageSegment>* out) {
@@ -291,16 +142,6 @@ void AppendVisibleSegments(const View& view, double near, std::vector<ImageSegme
 
 // ---- Image search.
 
-// Bilinear sample of an 8-bit image; (x, y) must lie in [0, cols - 1) x [0, rows - 1).
-inline float Bilinear(const cv::Mat& img, float x, float y) {
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const float fx = x - x0, fy = y - y0;
-  const uint8_t* r0 = img.ptr<uint8_t>(y0) + x0;
-  const uint8_t* r1 = r0 + img.step[0];
-  const float top = r0[0] + fx * (r0[1] - r0[0]);
-  const float bottom = r1[0] + fx * (r1[1] - r1[0]);
-  return top + fy * (bottom - top);
-}
 
 // How many whole steps along `d` from `p` stay inside [0, w - 1) x [0, h - 1), at most `limit`.
 int Reach(const Eigen::Vector2d& p, const Eigen::Vector2d& d, int w, int h, int limit) {
@@ -453,7 +294,7 @@ void SampleControlPoints(const View& view, double spacing, double border, double
       const double u = span.u0 + (i + 0.5) * (span.u1 - span.u0) / n;
       const Eigen::Vector3d x = EdgePoint(view, e, span.EdgeParameter(u));
       const Eigen::Vector3d xc = view.pose * x;
-      if (Occluded(view, e, x, Pinhole(camera, xc))) continue;
+      if (Hidden(view, x, Pinhole(camera, xc), e.faces)) continue;
       const Eigen::Vector2d pixel = camera.Project(xc);
       if (pixel.x() < border || pixel.y() < border || pixel.x() > camera.width() - 1 - border ||
           pixel.y() > camera.height() - 1 - border) {
