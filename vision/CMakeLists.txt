@@ -24,6 +24,7 @@ add_library(recognition_vision_tracking STATIC
   tracking/cad_model.cc
   tracking/edge_tracker.cc
   tracking/model_view.cc
+  tracking/surface_appearance.cc
   tracking/track_session.cc)
 target_include_directories(recognition_vision_tracking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(recognition_vision_tracking

@@ -23,6 +23,8 @@ target_include_directories(ppf_matcher_test PRIVATE ${PCL_INCLUDE_DIRS})
 recog_add_test(cad_model_test tracking/cad_model_test.cc LIBS recognition_vision_tracking)
 recog_add_test(edge_tracker_test tracking/edge_tracker_test.cc
   LIBS recognition_vision_tracking opencv_imgproc opencv_imgcodecs)
+recog_add_test(surface_appearance_test tracking/surface_appearance_test.cc
+  LIBS recognition_vision_tracking opencv_imgproc)
 recog_add_test(track_session_test tracking/track_session_test.cc
   LIBS recognition_vision_tracking opencv_imgproc)
 recog_add_test(hand_eye_test calibration/hand_eye_test.cc

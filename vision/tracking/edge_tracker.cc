@@ -13,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "vision/tracking/model_view.h"
+#include "vision/tracking/surface_appearance.h"
 
 namespace vision {
 
@@ -31,6 +32,8 @@ constexpr double kMinScalePx = 0.5;
 constexpr int kBisections = 10;
 // Step (pixels) at which VisibleEdges samples the visibility of an edge before bisecting.
 constexpr double kVisibilityStepPx = 2;
+// Fewer recorded surface patches in view than this say nothing about the surface.
+constexpr int kMinSurfacePatches = 8;
 
 // An edge can show when a face it borders looks at the camera (a free line always can).
 bool Candidate(const View& view, const Edge& e) {
@@ -245,11 +248,11 @@ absl::Status CheckOptions(const EdgeTrackerOptions& o) {
       o.search_range_px < 1 || o.search_range_px > kMaxSearchRange || o.pyramid_levels < 1 ||
       o.pyramid_levels > kMaxLevels || o.iterations < 1 || !(o.min_gradient >= 0) ||
       !(o.tukey_c > 0) || !(o.min_matched_fraction >= 0) || !(o.near_plane_m > 0) ||
-      o.border_px < 0) {
+      o.border_px < 0 || !(o.min_surface_agreement >= 0 && o.min_surface_agreement <= 1)) {
     return absl::InvalidArgumentError(
         "edge tracker options out of range: spacing >= 1 px, search range 1..64 px, 1..4 "
         "pyramid levels, >= 1 iteration, min gradient >= 0, Tukey c > 0, near plane > 0, "
-        "border >= 0");
+        "border >= 0, surface agreement in [0, 1]");
   }
   return absl::OkStatus();
 }
@@ -375,6 +378,7 @@ struct EdgeTracker::State {
   std::vector<PinholeCamera> cameras;       // per pyramid level
   std::array<cv::Mat, kMaxLevels> pyramid;  // level 0 unused: the caller's image
   std::vector<int8_t> polarity;             // per geometry edge: +1, -1, 0 = unknown
+  SurfaceAppearance surface;                // recorded on the first frame tracked after Reset
   // Scratch kept across frames so that tracking does not allocate once warm.
   View view;
   std::vector<ControlPoint> points;
@@ -409,7 +413,10 @@ EdgeTracker::~EdgeTracker() = default;
 EdgeTracker::EdgeTracker(EdgeTracker&&) noexcept = default;
 EdgeTracker& EdgeTracker::operator=(EdgeTracker&&) noexcept = default;
 
-void EdgeTracker::Reset() { state_->polarity.assign(state_->geometry.edges.size(), 0); }
+void EdgeTracker::Reset() {
+  state_->polarity.assign(state_->geometry.edges.size(), 0);
+  state_->surface.Clear();
+}
 
 absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE3& predicted,
                                                    const StopRequested& stop) {
@@ -467,6 +474,16 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
   }
 
   result.lost = result.matched < kMinMatches || result.matched_fraction < o.min_matched_fraction;
+  const SurfaceAppearanceOptions surface_options;
+  const bool check_surface = o.min_surface_agreement > 0;
+  if (!result.lost && check_surface && st.surface.laid_out()) {
+    BuildView(st.geometry, model_, camera_, pose, &st.view);
+    const AppearanceMatch match = st.surface.Compare(st.view, gray, surface_options);
+    result.surface_patches = match.compared;
+    result.surface_agreement = match.agreement();
+    result.lost = match.compared >= kMinSurfacePatches &&
+                  match.agreement() < o.min_surface_agreement;
+  }
   if (result.lost) {
     result.pose = predicted;
   } else {
@@ -489,6 +506,14 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
     for (size_t e = 0; e < st.votes.size(); ++e) {
       const auto [sum, count] = st.votes[e];
       st.polarity[e] = count >= 2 && std::abs(sum) >= 0.8 * count ? (sum > 0 ? 1 : -1) : 0;
+    }
+    if (check_surface) {
+      BuildView(st.geometry, model_, camera_, pose, &st.view);
+      if (st.surface.laid_out()) {
+        st.surface.RecordNew(st.view, gray, surface_options);
+      } else {
+        st.surface.Record(st.view, gray, surface_options);
+      }
     }
   }
   BuildView(st.geometry, model_, camera_, result.pose, &st.view);

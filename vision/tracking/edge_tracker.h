@@ -35,6 +35,11 @@ struct EdgeTrackerOptions {
   double tukey_c = 4.685;    // Tukey's constant, in robust (MAD) standard deviations
   // The frame is lost below this fraction of control points matched within the search range.
   double min_matched_fraction = 0.35;
+  // The frame is also lost when, of the textured surface patches recorded on the first frame
+  // after construction or Reset and in view now (at least 8 of them), fewer than this fraction
+  // still correlate with their recording: an occluder in front of the object, or a pose slid onto
+  // the object's own texture edges. 0 turns the test off. In [0, 1].
+  double min_surface_agreement = 0.5;
   double near_plane_m = 0.05;  // edge parts nearer the camera than this are not used
   int border_px = 3;           // control points this close to the image border are dropped
 };
@@ -50,7 +55,12 @@ struct EdgeTrackResult {
   int matched = 0;              // found an image edge in range
   double matched_fraction = 0;  // matched / control_points (0 with no control point)
   double residual_px = 0;       // robust RMS distance of the matched points to their edge
-  bool lost = false;            // matched_fraction < options.min_matched_fraction
+  // Recorded surface patches in view at the pose, and the fraction of them that still agree (both
+  // 0 on the frame that records them, or with the test off).
+  int surface_patches = 0;
+  double surface_agreement = 0;
+  // matched_fraction < options.min_matched_fraction, or the surface disagrees (above)
+  bool lost = false;
   std::vector<ImageSegment> visible_edges;  // at the returned pose
 };
 
@@ -80,7 +90,7 @@ class EdgeTracker {
   absl::StatusOr<EdgeTrackResult> Track(const cv::Mat& gray, const SE3& predicted,
                                         const StopRequested& stop = {});
 
-  // Forgets the remembered polarities, for a new stream or a pose from re-detection.
+  // Forgets the remembered polarities and surface, for a new stream or a pose from re-detection.
   void Reset();
 
   const CadModel& model() const { return model_; }

@@ -72,6 +72,39 @@ TEST(EdgeTrackerTest, ABlankImageIsLost) {
   EXPECT_TRUE(result->pose.Matrix().isApprox(pose.Matrix()));
 }
 
+// A panel with edges everywhere slides over the tracked box: the edge search still finds edges
+// near most of the outline, but the surface inside it is no longer the box's.
+TEST(EdgeTrackerTest, ATexturedPanelOverTheBoxIsLostByItsSurface) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 pose = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const cv::Mat seen = Render(box, camera, pose, /*textured=*/true);
+  cv::Mat panel(seen.size(), CV_8UC1);
+  cv::RNG(3).fill(panel, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(panel, panel, cv::Size(0, 0), 1.5);
+  cv::normalize(panel, panel, 0, 255, cv::NORM_MINMAX);
+  for (const double agreement : {0.0, EdgeTrackerOptions{}.min_surface_agreement}) {
+    EdgeTrackerOptions options;
+    options.min_surface_agreement = agreement;
+    EdgeTracker tracker(box, camera, options);
+    const auto first = tracker.Track(seen, pose);  // records the surface
+    ASSERT_TRUE(first.ok()) << first.status();
+    ASSERT_FALSE(first->lost);
+    EXPECT_EQ(first->surface_patches, 0);
+    const auto again = tracker.Track(seen, first->pose);
+    ASSERT_TRUE(again.ok()) << again.status();
+    EXPECT_FALSE(again->lost);
+    if (agreement > 0) {
+      EXPECT_GE(again->surface_patches, 30);
+      EXPECT_GE(again->surface_agreement, 0.95);
+    }
+    const auto covered = tracker.Track(panel, again->pose);
+    ASSERT_TRUE(covered.ok()) << covered.status();
+    EXPECT_GE(covered->matched_fraction, options.min_matched_fraction);
+    EXPECT_EQ(covered->lost, agreement > 0) << "surface test at " << agreement;
+  }
+}
+
 TEST(AlignToEdgesTest, MovesATiltedPoseOntoTheEdgesAndRefusesABlankImage) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const PinholeCamera camera = Camera();

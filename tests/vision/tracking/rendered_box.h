@@ -51,10 +51,25 @@ inline SE3 LookAt(const Eigen::Vector3d& from, double distance) {
   return SE3(r, -r * (distance * from.normalized()));
 }
 
-// The model's front faces filled far to near with distinct grays on a gray background, drawn at
-// 4x resolution and area-averaged down (exact anti-aliasing), lightly blurred and with fixed-seed
-// noise: a rendered box.
-inline cv::Mat Render(const CadModel& m, const PinholeCamera& camera, const SE3& pose) {
+// A face's printed texture: seeded discs a little lighter or darker than the face's own gray,
+// faint enough (steps of 18 gray levels) that the edge search, which needs 12 gray levels a pixel,
+// sees the face's outline rather than them.
+inline cv::Mat FaceTexture(int face) {
+  const int gray = 110 + 25 * face;
+  cv::Mat texture(256, 256, CV_8UC1, cv::Scalar(gray));
+  cv::RNG rng(100 + face);
+  for (int i = 0; i < 150; ++i) {
+    cv::circle(texture, cv::Point(rng.uniform(0, 256), rng.uniform(0, 256)), rng.uniform(4, 14),
+               cv::Scalar(gray + (rng.uniform(0, 2) ? 18 : -18)), cv::FILLED, cv::LINE_AA);
+  }
+  return texture;
+}
+
+// The model's front faces filled far to near with distinct grays (or, `textured`, each quad face
+// with its FaceTexture) on a gray background, drawn at 4x resolution and area-averaged down
+// (exact anti-aliasing), lightly blurred and with fixed-seed noise: a rendered box.
+inline cv::Mat Render(const CadModel& m, const PinholeCamera& camera, const SE3& pose,
+                      bool textured = false) {
   constexpr int kScale = 4;
   const PinholeCamera fine = *PinholeCamera::Create(
       camera.fx() * kScale, camera.fy() * kScale, (camera.cx() + 0.5) * kScale - 0.5,
@@ -72,7 +87,7 @@ inline cv::Mat Render(const CadModel& m, const PinholeCamera& camera, const SE3&
     order.emplace_back(-depth, f);
   }
   std::sort(order.begin(), order.end());
-  constexpr int kShift = 4;
+  constexpr int kShift = 4;  // fixed-point bits of the polygon vertices (1 << kShift = 16)
   for (const auto& [unused, f] : order) {
     std::vector<cv::Point> polygon;
     for (int i : m.faces[f]) {
@@ -80,7 +95,17 @@ inline cv::Mat Render(const CadModel& m, const PinholeCamera& camera, const SE3&
       polygon.emplace_back(static_cast<int>(std::lround(p.x())),
                            static_cast<int>(std::lround(p.y())));
     }
-    cv::fillConvexPoly(big, polygon, cv::Scalar(110 + 25 * f), cv::LINE_8, kShift);
+    if (!textured || polygon.size() != 4) {
+      cv::fillConvexPoly(big, polygon, cv::Scalar(110 + 25 * f), cv::LINE_8, kShift);
+      continue;
+    }
+    std::vector<cv::Point2f> to;
+    for (const cv::Point& q : polygon) to.emplace_back(q.x / 16.f, q.y / 16.f);
+    const std::vector<cv::Point2f> from = {{0, 0}, {255, 0}, {255, 255}, {0, 255}};
+    cv::Mat warped, mask = cv::Mat::zeros(big.size(), CV_8UC1);
+    cv::warpPerspective(FaceTexture(f), warped, cv::getPerspectiveTransform(from, to), big.size());
+    cv::fillConvexPoly(mask, polygon, cv::Scalar(255), cv::LINE_8, kShift);
+    warped.copyTo(big, mask);
   }
   cv::Mat img;
   cv::resize(big, img, cv::Size(kWidth, kHeight), 0, 0, cv::INTER_AREA);

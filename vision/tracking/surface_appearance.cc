@@ -1,0 +1,159 @@
+#include "vision/tracking/surface_appearance.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace vision::tracking_internal {
+namespace {
+
+// At most this many patches over the model: a close-up face would otherwise be tiled by
+// thousands; the spacing grows instead.
+constexpr double kMaxPatches = 400;
+constexpr double kNearM = 1e-3;
+
+double PolygonArea(const std::vector<Eigen::Vector2d>& polygon) {
+  double twice = 0;
+  for (size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
+    twice += polygon[j].x() * polygon[i].y() - polygon[i].x() * polygon[j].y();
+  }
+  return std::abs(twice) / 2;
+}
+
+// How squarely the camera sees the face at `x` (object frame): cos of the angle between its
+// outward normal and the direction to the camera; negative from behind.
+double Facing(const View& view, const Face& face, const Eigen::Vector3d& x) {
+  const Eigen::Vector3d to_camera = view.centre - x;
+  const double d = to_camera.norm();
+  return d > 0 ? face.normal.dot(to_camera) / d : -1;
+}
+
+}  // namespace
+
+void SurfaceAppearance::Clear() {
+  patches_.clear();
+  laid_out_ = false;
+}
+
+bool SurfaceAppearance::Sample(const Patch& patch, const View& view, const cv::Mat& gray,
+                               const SurfaceAppearanceOptions& options,
+                               std::vector<float>* values) {
+  const Face& face = view.geometry->faces[patch.face];
+  if (!view.front[patch.face] || Facing(view, face, patch.centre) < options.min_cos) return false;
+  const Eigen::Vector3d c = view.pose * patch.centre;
+  if (c.z() <= kNearM) return false;
+  const int own[] = {patch.face};
+  if (Hidden(view, patch.centre, Pinhole(*view.camera, c), own)) return false;
+  const int n = options.patch_samples;
+  const double hi_x = gray.cols - 1.001, hi_y = gray.rows - 1.001;
+  values->resize(static_cast<size_t>(n) * n);
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = view.pose * (patch.origin + (i + 0.5) * patch.du + (j + 0.5) * patch.dv);
+      if (p.z() <= kNearM) return false;
+      const Eigen::Vector2d q = view.camera->Project(p);
+      if (!(q.x() >= 0 && q.y() >= 0 && q.x() < hi_x && q.y() < hi_y)) return false;
+      (*values)[j * n + i] = Bilinear(gray, static_cast<float>(q.x()), static_cast<float>(q.y()));
+    }
+  }
+  return true;
+}
+
+void SurfaceAppearance::Store(const std::vector<float>& values, double min_contrast,
+                              Patch* patch) {
+  patch->recorded = true;
+  double mean = 0;
+  for (float v : values) mean += v;
+  mean /= values.size();
+  double ss = 0;
+  for (float v : values) ss += (v - mean) * (v - mean);
+  patch->textured = std::sqrt(ss / values.size()) >= min_contrast;
+  patch->values.clear();
+  if (!patch->textured) return;
+  const double inv = 1 / std::sqrt(ss);
+  for (float v : values) patch->values.push_back(static_cast<float>((v - mean) * inv));
+}
+
+void SurfaceAppearance::Record(const View& view, const cv::Mat& gray,
+                               const SurfaceAppearanceOptions& options) {
+  patches_.clear();
+  laid_out_ = true;
+  const std::vector<Face>& faces = view.geometry->faces;
+  const int n = options.patch_samples;
+  // The spacing in metres that gives sample_spacing_px at each face's depth now.
+  std::vector<double> spacing(faces.size(), 0);
+  double patches = 0;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (int v : faces[f].vertices) centroid += view.model->points[v];
+    centroid /= static_cast<double>(faces[f].vertices.size());
+    const double z = std::max((view.pose * centroid).z(), kNearM);
+    spacing[f] = options.sample_spacing_px * z / view.camera->fx();
+    patches += PolygonArea(faces[f].polygon) / std::pow(n * spacing[f], 2);
+  }
+  const double grow = patches > kMaxPatches ? std::sqrt(patches / kMaxPatches) : 1;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const Face& face = faces[f];
+    if (face.polygon.size() < 3) continue;
+    const double s = spacing[f] * grow, side = n * s;
+    Eigen::Vector2d lo = face.polygon[0], hi = face.polygon[0];
+    for (const Eigen::Vector2d& q : face.polygon) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    // Whole patches only, centred on the face's bounding box.
+    const int cols = static_cast<int>((hi.x() - lo.x()) / side);
+    const int rows = static_cast<int>((hi.y() - lo.y()) / side);
+    const Eigen::Vector2d start =
+        lo + 0.5 * (hi - lo - Eigen::Vector2d(cols * side, rows * side));
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const Eigen::Vector2d a = start + Eigen::Vector2d(c * side, r * side);
+        const Eigen::Vector2d corners[] = {a, a + Eigen::Vector2d(side, 0),
+                                           a + Eigen::Vector2d(0, side),
+                                           a + Eigen::Vector2d(side, side)};
+        if (!std::all_of(std::begin(corners), std::end(corners),
+                         [&](const Eigen::Vector2d& q) { return InsidePolygon(q, face.polygon); })) {
+          continue;
+        }
+        Patch patch;
+        patch.face = static_cast<int>(f);
+        patch.origin = face.offset * face.normal + a.x() * face.u + a.y() * face.v;
+        patch.du = s * face.u;
+        patch.dv = s * face.v;
+        patch.centre = patch.origin + 0.5 * n * (patch.du + patch.dv);
+        patches_.push_back(std::move(patch));
+      }
+    }
+  }
+  RecordNew(view, gray, options);
+}
+
+void SurfaceAppearance::RecordNew(const View& view, const cv::Mat& gray,
+                                  const SurfaceAppearanceOptions& options) {
+  for (Patch& patch : patches_) {
+    if (patch.recorded || !Sample(patch, view, gray, options, &scratch_)) continue;
+    Store(scratch_, options.min_patch_contrast, &patch);
+  }
+}
+
+AppearanceMatch SurfaceAppearance::Compare(const View& view, const cv::Mat& gray,
+                                           const SurfaceAppearanceOptions& options) const {
+  AppearanceMatch match;
+  for (const Patch& patch : patches_) {
+    if (!patch.textured || !Sample(patch, view, gray, options, &scratch_)) continue;
+    ++match.compared;
+    double mean = 0;
+    for (float v : scratch_) mean += v;
+    mean /= scratch_.size();
+    double ss = 0, dot = 0;
+    for (size_t k = 0; k < scratch_.size(); ++k) {
+      const double d = scratch_[k] - mean;
+      ss += d * d;
+      dot += d * patch.values[k];
+    }
+    if (ss > 0 && dot / std::sqrt(ss) >= options.min_ncc) ++match.agreeing;
+  }
+  return match;
+}
+
+}  // namespace vision::tracking_internal
