@@ -476,8 +476,9 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
   result.lost = result.matched < kMinMatches || result.matched_fraction < o.min_matched_fraction;
   const SurfaceAppearanceOptions surface_options;
   const bool check_surface = o.min_surface_agreement > 0;
+  // The final pose's view serves the surface test, its recording and the contour.
+  BuildView(st.geometry, model_, camera_, pose, &st.view);
   if (!result.lost && check_surface && st.surface.laid_out()) {
-    BuildView(st.geometry, model_, camera_, pose, &st.view);
     const AppearanceMatch match = st.surface.Compare(st.view, gray, surface_options);
     result.surface_patches = match.compared;
     result.surface_agreement = match.agreement();
@@ -486,6 +487,7 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
   }
   if (result.lost) {
     result.pose = predicted;
+    BuildView(st.geometry, model_, camera_, predicted, &st.view);
   } else {
     result.pose = pose;
     // Residuals and weights at the final pose give the reported fit and the polarity votes.
@@ -508,7 +510,6 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
       st.polarity[e] = count >= 2 && std::abs(sum) >= 0.8 * count ? (sum > 0 ? 1 : -1) : 0;
     }
     if (check_surface) {
-      BuildView(st.geometry, model_, camera_, pose, &st.view);
       if (st.surface.laid_out()) {
         st.surface.RecordNew(st.view, gray, surface_options);
       } else {
@@ -516,7 +517,6 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
       }
     }
   }
-  BuildView(st.geometry, model_, camera_, result.pose, &st.view);
   AppendVisibleSegments(st.view, o.near_plane_m, &result.visible_edges);
   return result;
 }

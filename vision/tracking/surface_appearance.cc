@@ -46,9 +46,13 @@ bool SurfaceAppearance::Sample(const Patch& patch, const View& view, const cv::M
   const int n = options.patch_samples;
   const double hi_x = gray.cols - 1.001, hi_y = gray.rows - 1.001;
   values->resize(static_cast<size_t>(n) * n);
+  // The grid in the camera frame: the pose is affine, so its steps are too.
+  const Eigen::Matrix3d& r = view.pose.rotation();
+  const Eigen::Vector3d du = r * patch.du, dv = r * patch.dv;
+  const Eigen::Vector3d first = view.pose * patch.origin + 0.5 * (du + dv);
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = view.pose * (patch.origin + (i + 0.5) * patch.du + (j + 0.5) * patch.dv);
+      const Eigen::Vector3d p = first + i * du + j * dv;
       if (p.z() <= kNearM) return false;
       const Eigen::Vector2d q = view.camera->Project(p);
       if (!(q.x() >= 0 && q.y() >= 0 && q.x() < hi_x && q.y() < hi_y)) return false;
