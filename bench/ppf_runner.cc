@@ -317,7 +317,7 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
   }
   AddSet(RunSet(SyntheticSet("primitives", &primitives, primitive_targets, seed_base, per_count,
                              absent, kPrimitivesNoise, 1),
-                options.quick ? quick_primitives : pipelines, &result, false, progress),
+                options.quick ? quick_primitives : pipelines, &result, true, progress),
          &result);
   if (options.quick) {
     // Back into the report order: ours first.
@@ -332,7 +332,7 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
         options.quick ? std::vector<int>{1, 4} : all_targets(household->size());
     AddSet(RunSet(SyntheticSet("household", &*household, household_targets, seed_base, per_count,
                                absent, kHouseholdNoise, 2),
-                  pipelines, &result, false, progress),
+                  pipelines, &result, true, progress),
            &result);
   } else {
     result.notes.push_back("household skipped: " + household.status().ToString());
@@ -342,14 +342,14 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
                                              options.quick, options.quick ? "parasaurolophus" : "");
   if (mian.ok()) {
     for (const std::string& n : mian->notes) result.notes.push_back(n);
-    AddSet(RunSet(RealBenchSet(*mian), pipelines, &result, false, progress), &result);
+    AddSet(RunSet(RealBenchSet(*mian), pipelines, &result, true, progress), &result);
   } else {
     result.notes.push_back("mian_rs1 skipped: " + mian.status().ToString());
   }
   if (absl::StatusOr<RealSet> stanford = LoadStanford(options.shared_data); stanford.ok()) {
     for (const std::string& n : stanford->notes) result.notes.push_back(n);
     if (options.quick) stanford->cases.resize(1);
-    AddSet(RunSet(RealBenchSet(*stanford), pipelines, &result, false, progress), &result);
+    AddSet(RunSet(RealBenchSet(*stanford), pipelines, &result, true, progress), &result);
   } else {
     result.notes.push_back("stanford skipped: " + stanford.status().ToString());
   }
@@ -357,7 +357,7 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
     absl::StatusOr<RealSet> absent_set = LoadRealAbsent(options.shared_data, *mian);
     if (absent_set.ok()) {
       for (const std::string& n : absent_set->notes) result.notes.push_back(n);
-      AddSet(RunSet(RealBenchSet(*absent_set), pipelines, &result, false, progress), &result);
+      AddSet(RunSet(RealBenchSet(*absent_set), pipelines, &result, true, progress), &result);
     } else {
       result.notes.push_back("real_absent skipped: " + absent_set.status().ToString());
     }
@@ -551,14 +551,18 @@ std::string PpfJson(const PpfBenchResult& r, const std::string& command, bool qu
     j.EndObject();
   }
   j.EndObject();
-  if (r.single_case) {
+  if (!r.cases.empty()) {
     j.BeginArray("cases");
     for (const PpfCaseRecord& c : r.cases) {
       j.BeginObject()
           .StringField("pipeline", c.pipeline)
+          .StringField("set", c.set)
           .StringField("object", c.object)
           .StringField("scene", c.scene)
           .BoolField("correct", c.score.recognised)
+          .IntField("instances", c.score.instances)
+          .IntField("reported", c.score.reported)
+          .BoolField("false_positive", c.score.false_positive)
           .NumberField("translation_error_pct_diam",
                        100 * c.score.first_error.translation / c.diameter)
           .NumberField("rotation_error_deg", c.score.first_error.rotation_deg)
