@@ -514,10 +514,19 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
       h.support.push_back(hit);
       continue;
     }
-    // The sensor saw a surface behind where this point should be: free space it would occupy.
-    if (ctx.scene_range->Range(ctx.scene_range->Cell(p)) > range + ctx.free_space &&
-        std::isfinite(ctx.scene_range->Range(ctx.scene_range->Cell(p)))) {
-      ++violations;
+    // The sensor saw a surface behind where this point should be, in its cell and in each cell
+    // around it: free space it would occupy. One cell alone is no evidence: a scan sparser than
+    // the cells on a steep face, or the object's own outline, leaves cells in which only the
+    // background was measured (a lone cuboid's true pose: 8 % of its visible points so).
+    int x = 0, y = 0;
+    if (ctx.scene_range->CellXY(p, &x, &y)) {
+      float nearest = std::numeric_limits<float>::infinity();
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          nearest = std::min(nearest, ctx.scene_range->RangeAt(x + dx, y + dy));
+        }
+      }
+      if (std::isfinite(nearest) && nearest > range + ctx.free_space) ++violations;
     }
   }
   std::sort(h.support.begin(), h.support.end());
@@ -553,7 +562,8 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
                   o.inlier_angle_deg > 0 && o.inlier_angle_deg <= 180 &&
                   o.free_space_distance > 0 && o.continuation_distance > 0 &&
                   o.continuation_distance <= 0.5 && o.continuation_penalty >= 0 &&
-                  std::isfinite(o.continuation_penalty) && o.max_instances >= 1 && o.threads >= 0 &&
+                  std::isfinite(o.continuation_penalty) && o.free_space_penalty >= 0 &&
+                  std::isfinite(o.free_space_penalty) && o.max_instances >= 1 && o.threads >= 0 &&
                   o.background_plane_extent > 0 && o.background_plane_fraction > 0 &&
                   o.background_plane_fraction <= 1 && o.background_plane_distance > 0 &&
                   std::isfinite(o.decision_threshold) && std::isfinite(o.max_free_space_violation);
@@ -832,7 +842,8 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
   std::vector<const Hypothesis*> kept;
   for (const Hypothesis& h : hyps) {
     if (static_cast<int>(kept.size()) >= options.max_instances) break;
-    const bool present = h.score - options.continuation_penalty * h.outline_continuation >=
+    const bool present = h.score - options.continuation_penalty * h.outline_continuation -
+                                 options.free_space_penalty * h.free_space_violation >=
                              options.decision_threshold &&
                          h.free_space_violation <= options.max_free_space_violation &&
                          h.visible >= options.min_visible_points;

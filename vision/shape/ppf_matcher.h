@@ -62,6 +62,14 @@ struct PpfMatchOptions {
   // true detection of both, with a margin (docs/results.md).
   double continuation_distance = 0.05;
   double continuation_penalty = 3;
+  // Free space counts against the score too: score - continuation_penalty * outline_continuation
+  // - free_space_penalty * free_space_violation >= decision_threshold (and the violation at most
+  // max_free_space_violation). A real object never occupies space the sensor saw through: on the
+  // bench's tuning seeds every true detection (293, the real sets included) has a violation of 0,
+  // while the 52 spurious ones that pass the hard limit (a primitive fitted onto another: a
+  // second instance, or one in a scene without it) have up to 0.099. Penalties 5, 10 and 20 keep
+  // every true detection and 6, 3 and 2 of the spurious ones; 10 (docs/results.md).
+  double free_space_penalty = 10;
   int threads = 1;  // reference points split over this many threads; 0 = hardware threads
 };
 
@@ -72,7 +80,9 @@ struct ShapeDetection {
   bool present = false;
   int instance = 0;     // 0-based among present ones
   double votes = 0;     // the pose cluster's accumulated votes
-  double free_space_violation = 0;  // fraction of visible model points in front of the surface
+  // Fraction of visible model points in front of the measured surface (by more than
+  // free_space_distance) in their cell and in every cell around it: space the sensor saw through.
+  double free_space_violation = 0;
   // Fraction of the cells just outside the posed model's silhouette (seen from the sensor) where
   // the scene's surface, background planes left out, lies at the model's depth: a real object's
   // outline is a depth edge, a fit onto part of a larger surface is not.

@@ -231,8 +231,33 @@ TEST_F(SyntheticTest, StopCancelsAndBadInputIsInvalid) {
   negative_penalty.continuation_penalty = -1;
   EXPECT_EQ(RecognizeShape(*model_, scene, negative_penalty).status().code(),
             absl::StatusCode::kInvalidArgument);
+  PpfMatchOptions negative_free_space;
+  negative_free_space.free_space_penalty = -1;
+  EXPECT_EQ(RecognizeShape(*model_, scene, negative_free_space).status().code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(RecognizeShape(PpfModel{}, scene).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+// A cuboid fitted onto a box of its length and width but 0.4 of its height, at the place of its
+// top, before a wall: the top and the upper sides are supported and the outline is a depth edge,
+// but where its lower sides should be the sensor sees the wall behind them. The free-space
+// penalty makes it absent; without it (penalty 0) it is reported present.
+TEST(FreeSpaceTest, ACuboidFittedOntoAFlatterBoxIsAbsent) {
+  const PpfModel model = Learn(ppftest::Cuboid(), 12);
+  const RigidPose pose = ppftest::MakePose({1, 0.2, 0}, 0.5, {0.0, 0.0, 0.62});
+  const ppftest::Shape flatter = {{ppftest::Part::kBox, {0, 0, 0.015}, {0.06, 0.04, 0.01}}};
+  ppftest::ScanOptions before_a_wall;
+  before_a_wall.table_point = Eigen::Vector3d(0, 0, 0.68);
+  before_a_wall.table_normal = Eigen::Vector3d(0, 0, -1);
+  const OrientedCloud scene = ppftest::Scan({{flatter, pose}}, before_a_wall, 27);
+  PpfMatchOptions without_free_space;
+  without_free_space.free_space_penalty = 0;
+  const ShapeRecognition plain = Recognize(model, scene, without_free_space);
+  ASSERT_FALSE(plain.detections.empty());
+  EXPECT_TRUE(plain.detections[0].present) << plain.detections[0].score;
+  EXPECT_GT(plain.detections[0].free_space_violation, 0.05);
+  EXPECT_EQ(PresentCount(Recognize(model, scene)), 0);
 }
 
 TEST(SymmetricTest, CuboidGivesOneDetectionAndAnEquivalentPose) {
