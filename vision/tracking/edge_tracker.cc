@@ -44,7 +44,6 @@ bool Candidate(const View& view, const Edge& e) {
   return false;
 }
 
-
 // An edge cut to z >= near and to an image rectangle: the image parameter u in [u0, u1] runs
 // along the straight pinhole projection q0 -> q1 of the near-clipped 3-D segment p0 -> p1.
 struct Span {
@@ -144,7 +143,6 @@ void AppendVisibleSegments(const View& view, double near, std::vector<ImageSegme
 }
 
 // ---- Image search.
-
 
 // How many whole steps along `d` from `p` stay inside [0, w - 1) x [0, h - 1), at most `limit`.
 int Reach(const Eigen::Vector2d& p, const Eigen::Vector2d& d, int w, int h, int limit) {

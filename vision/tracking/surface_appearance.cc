@@ -6,18 +6,11 @@
 namespace vision::tracking_internal {
 namespace {
 
-// At most this many patches over the model: a close-up face would otherwise be tiled by
-// thousands; the spacing grows instead.
+// At most this many patch cells over the faces' bounding boxes (so at most this many patches, and
+// as many grid steps however a stored CAD model's faces are shaped): a close-up face would
+// otherwise be tiled by thousands; the spacing grows instead.
 constexpr double kMaxPatches = 400;
 constexpr double kNearM = 1e-3;
-
-double PolygonArea(const std::vector<Eigen::Vector2d>& polygon) {
-  double twice = 0;
-  for (size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
-    twice += polygon[j].x() * polygon[i].y() - polygon[i].x() * polygon[j].y();
-  }
-  return std::abs(twice) / 2;
-}
 
 // How squarely the camera sees the face at `x` (object frame): cos of the angle between its
 // outward normal and the direction to the camera; negative from behind.
@@ -25,6 +18,19 @@ double Facing(const View& view, const Face& face, const Eigen::Vector3d& x) {
   const Eigen::Vector3d to_camera = view.centre - x;
   const double d = to_camera.norm();
   return d > 0 ? face.normal.dot(to_camera) / d : -1;
+}
+
+// Subtracts the mean from `values`; returns their sum of squares after.
+double Centre(std::vector<float>* values) {
+  double mean = 0;
+  for (float v : *values) mean += v;
+  mean /= values->size();
+  double ss = 0;
+  for (float& v : *values) {
+    v = static_cast<float>(v - mean);
+    ss += static_cast<double>(v) * v;
+  }
+  return ss;
 }
 
 }  // namespace
@@ -62,19 +68,14 @@ bool SurfaceAppearance::Sample(const Patch& patch, const View& view, const cv::M
   return true;
 }
 
-void SurfaceAppearance::Store(const std::vector<float>& values, double min_contrast,
-                              Patch* patch) {
+void SurfaceAppearance::Store(std::vector<float>* values, double min_contrast, Patch* patch) {
   patch->recorded = true;
-  double mean = 0;
-  for (float v : values) mean += v;
-  mean /= values.size();
-  double ss = 0;
-  for (float v : values) ss += (v - mean) * (v - mean);
-  patch->textured = std::sqrt(ss / values.size()) >= min_contrast;
+  const double ss = Centre(values);
+  patch->textured = std::sqrt(ss / values->size()) >= min_contrast;
   patch->values.clear();
   if (!patch->textured) return;
   const double inv = 1 / std::sqrt(ss);
-  for (float v : values) patch->values.push_back(static_cast<float>((v - mean) * inv));
+  for (float v : *values) patch->values.push_back(static_cast<float>(v * inv));
 }
 
 void SurfaceAppearance::Record(const View& view, const cv::Mat& gray,
@@ -83,32 +84,39 @@ void SurfaceAppearance::Record(const View& view, const cv::Mat& gray,
   laid_out_ = true;
   const std::vector<Face>& faces = view.geometry->faces;
   const int n = options.patch_samples;
-  // The spacing in metres that gives sample_spacing_px at each face's depth now.
+  // The spacing in metres that gives sample_spacing_px at each face's depth now, and each face's
+  // bounding box in its plane.
   std::vector<double> spacing(faces.size(), 0);
-  double patches = 0;
+  std::vector<Eigen::Vector2d> lo(faces.size()), hi(faces.size());
+  double cells = 0;
   for (size_t f = 0; f < faces.size(); ++f) {
+    if (faces[f].polygon.size() < 3) continue;
     Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
     for (int v : faces[f].vertices) centroid += view.model->points[v];
     centroid /= static_cast<double>(faces[f].vertices.size());
     const double z = std::max((view.pose * centroid).z(), kNearM);
     spacing[f] = options.sample_spacing_px * z / view.camera->fx();
-    patches += PolygonArea(faces[f].polygon) / std::pow(n * spacing[f], 2);
+    lo[f] = hi[f] = faces[f].polygon[0];
+    for (const Eigen::Vector2d& q : faces[f].polygon) {
+      lo[f] = lo[f].cwiseMin(q);
+      hi[f] = hi[f].cwiseMax(q);
+    }
+    const Eigen::Vector2d extent = (hi[f] - lo[f]) / (n * spacing[f]);
+    cells += extent.x() * extent.y();
   }
-  const double grow = patches > kMaxPatches ? std::sqrt(patches / kMaxPatches) : 1;
+  if (!std::isfinite(cells)) return;
+  const double grow = cells > kMaxPatches ? std::sqrt(cells / kMaxPatches) : 1;
   for (size_t f = 0; f < faces.size(); ++f) {
     const Face& face = faces[f];
     if (face.polygon.size() < 3) continue;
     const double s = spacing[f] * grow, side = n * s;
-    Eigen::Vector2d lo = face.polygon[0], hi = face.polygon[0];
-    for (const Eigen::Vector2d& q : face.polygon) {
-      lo = lo.cwiseMin(q);
-      hi = hi.cwiseMax(q);
-    }
-    // Whole patches only, centred on the face's bounding box.
-    const int cols = static_cast<int>((hi.x() - lo.x()) / side);
-    const int rows = static_cast<int>((hi.y() - lo.y()) / side);
+    // Whole patches only, centred on the face's bounding box. A box far longer than wide has
+    // no row (or column), whatever the count along it.
+    const double cols_d = (hi[f].x() - lo[f].x()) / side, rows_d = (hi[f].y() - lo[f].y()) / side;
+    if (!(cols_d >= 1 && rows_d >= 1 && cols_d * rows_d <= kMaxPatches + 1)) continue;
+    const int cols = static_cast<int>(cols_d), rows = static_cast<int>(rows_d);
     const Eigen::Vector2d start =
-        lo + 0.5 * (hi - lo - Eigen::Vector2d(cols * side, rows * side));
+        lo[f] + 0.5 * (hi[f] - lo[f] - Eigen::Vector2d(cols * side, rows * side));
     for (int r = 0; r < rows; ++r) {
       for (int c = 0; c < cols; ++c) {
         const Eigen::Vector2d a = start + Eigen::Vector2d(c * side, r * side);
@@ -136,7 +144,7 @@ void SurfaceAppearance::RecordNew(const View& view, const cv::Mat& gray,
                                   const SurfaceAppearanceOptions& options) {
   for (Patch& patch : patches_) {
     if (patch.recorded || !Sample(patch, view, gray, options, &scratch_)) continue;
-    Store(scratch_, options.min_patch_contrast, &patch);
+    Store(&scratch_, options.min_patch_contrast, &patch);
   }
 }
 
@@ -146,15 +154,9 @@ AppearanceMatch SurfaceAppearance::Compare(const View& view, const cv::Mat& gray
   for (const Patch& patch : patches_) {
     if (!patch.textured || !Sample(patch, view, gray, options, &scratch_)) continue;
     ++match.compared;
-    double mean = 0;
-    for (float v : scratch_) mean += v;
-    mean /= scratch_.size();
-    double ss = 0, dot = 0;
-    for (size_t k = 0; k < scratch_.size(); ++k) {
-      const double d = scratch_[k] - mean;
-      ss += d * d;
-      dot += d * patch.values[k];
-    }
+    const double ss = Centre(&scratch_);
+    double dot = 0;
+    for (size_t k = 0; k < scratch_.size(); ++k) dot += scratch_[k] * patch.values[k];
     if (ss > 0 && dot / std::sqrt(ss) >= options.min_ncc) ++match.agreeing;
   }
   return match;

@@ -67,7 +67,8 @@ class SurfaceAppearance {
   // The patch's samples in `gray` at `view`'s pose, or false when it is not in view there.
   static bool Sample(const Patch& patch, const View& view, const cv::Mat& gray,
                      const SurfaceAppearanceOptions& options, std::vector<float>* values);
-  static void Store(const std::vector<float>& values, double min_contrast, Patch* patch);
+  // Records `values` (centred in place) as `patch`'s.
+  static void Store(std::vector<float>* values, double min_contrast, Patch* patch);
 
   std::vector<Patch> patches_;
   bool laid_out_ = false;
