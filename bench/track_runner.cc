@@ -438,6 +438,8 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
         .NumberField("p99_latency_ms", stream->p99_latency_ms)
         .NumberField("p50_latency_ms_4", stream->p50_latency_ms_4)
         .NumberField("p99_latency_ms_4", stream->p99_latency_ms_4)
+        .NumberField("p50_latency_ms_4_staggered", stream->p50_latency_ms_4_staggered)
+        .NumberField("p99_latency_ms_4_staggered", stream->p99_latency_ms_4_staggered)
         .NumberField("paced_fps", kPacedFps)
         .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
         .IntField("flood_answers", stream->flood_answers)
@@ -497,14 +499,16 @@ struct StreamRun {
   std::vector<double> latencies_ms;
 };
 
-// One stream of `frames` frames, sent at `fps` (0: as fast as the stream accepts them).
+// One stream of `frames` frames, sent at `fps` (0: as fast as the stream accepts them), the first
+// `delay` after the call.
 StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence& s,
-                       const std::string& object_id, int frames, double fps) {
+                       const std::string& object_id, int frames, double fps,
+                       std::chrono::microseconds delay = {}) {
   namespace rv1 = recognition::v1;
   grpc::ClientContext context;
   auto stream = stub.TrackStream(&context);
   std::vector<std::atomic<int64_t>> sent(static_cast<size_t>(frames) + 1);
-  const Clock::time_point start = Clock::now();
+  const Clock::time_point start = Clock::now() + delay;
   const auto now_us = [&] {
     return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - start).count();
   };
@@ -628,21 +632,30 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   figures.p50_latency_ms = Percentile(one.latencies_ms, 0.5);
   figures.p99_latency_ms = Percentile(one.latencies_ms, 0.99);
   figures.tracked_fraction_pct = one.answers > 0 ? 100 * one.tracked / one.answers : 0;
-  std::vector<StreamRun> four(4);
-  std::vector<std::thread> threads;
-  for (int i = 0; i < 4; ++i) {
-    threads.emplace_back([&, i] {
-      four[i] = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps / 4);
-    });
-  }
-  for (std::thread& t : threads) t.join();
-  std::vector<double> pooled;
-  for (const StreamRun& r : four) {
-    figures.fps_per_stream_4 += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
-    pooled.insert(pooled.end(), r.latencies_ms.begin(), r.latencies_ms.end());
-  }
-  figures.p50_latency_ms_4 = Percentile(pooled, 0.5);
-  figures.p99_latency_ms_4 = Percentile(pooled, 0.99);
+  // Four streams, stream i's frames `stagger` * i after stream 0's.
+  const auto run_four = [&](std::chrono::microseconds stagger, double* p50, double* p99) {
+    std::vector<StreamRun> four(4);
+    std::vector<std::thread> threads;
+    for (int i = 0; i < 4; ++i) {
+      threads.emplace_back([&, i] {
+        four[i] = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps / 4, stagger * i);
+      });
+    }
+    for (std::thread& t : threads) t.join();
+    std::vector<double> pooled;
+    double fps = 0;
+    for (const StreamRun& r : four) {
+      fps += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
+      pooled.insert(pooled.end(), r.latencies_ms.begin(), r.latencies_ms.end());
+    }
+    *p50 = Percentile(pooled, 0.5);
+    *p99 = Percentile(pooled, 0.99);
+    return fps;
+  };
+  figures.fps_per_stream_4 =
+      run_four(std::chrono::microseconds(0), &figures.p50_latency_ms_4, &figures.p99_latency_ms_4);
+  (void)run_four(std::chrono::microseconds(static_cast<int64_t>(1e6 / kPacedFps)),
+                 &figures.p50_latency_ms_4_staggered, &figures.p99_latency_ms_4_staggered);
   // Overload: frames flooded as fast as the stream takes them. Two floods, the second twice as
   // long: memory that stays flat grows by no more the second time than the first.
   const double rss_before = ResidentMb();
@@ -655,12 +668,14 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   figures.rss_growth_first_flood_mb = rss_after_first - rss_before;
   progress << absl::StrFormat(
       "stream, frames sent at %.0f fps: 1 stream %.0f fps (p50 %.2f ms, p99 %.2f ms, %d %% "
-      "tracking); 4 streams at %.0f fps each: %.0f fps each (p50 %.2f ms, p99 %.2f ms)\n"
+      "tracking); 4 streams at %.0f fps each: %.0f fps each (p50 %.2f ms, p99 %.2f ms; "
+      "staggered: p50 %.2f ms, p99 %.2f ms)\n"
       "flooded: %d answers, %u frames dropped; resident memory %+.1f MB over the first flood, "
       "%+.1f MB over the second (twice as long)\n",
       kPacedFps, figures.fps_one_stream, figures.p50_latency_ms, figures.p99_latency_ms,
       figures.tracked_fraction_pct, kPacedFps / 4, figures.fps_per_stream_4,
-      figures.p50_latency_ms_4, figures.p99_latency_ms_4, figures.flood_answers,
+      figures.p50_latency_ms_4, figures.p99_latency_ms_4, figures.p50_latency_ms_4_staggered,
+      figures.p99_latency_ms_4_staggered, figures.flood_answers,
       figures.dropped_frames, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
   (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
   std::error_code ignored;

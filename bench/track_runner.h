@@ -68,14 +68,19 @@ absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
 // TrackStream end to end through a loopback server over a temp SQLite store: the first dataset's
 // face learned with its CAD model, its frames (raw GRAY8, played forwards then backwards so the
 // motion stays continuous) from the frame-1 ground truth. Throughput and latency with frames paced
-// at 240 fps (one stream) and 60 fps each (4 streams); overload with frames flooded.
+// at 240 fps (one stream) and 60 fps each (4 streams, in step and staggered); overload with frames
+// flooded.
 struct StreamFigures {
   int frames_per_stream = 0;
   double fps_one_stream = 0;    // answers a second, one stream
   double fps_per_stream_4 = 0;  // the same, each of 4 concurrent streams (their mean)
   // Client-side, from sending a frame to receiving its answer, over answered frames.
   double p50_latency_ms = 0, p99_latency_ms = 0;      // one stream
-  double p50_latency_ms_4 = 0, p99_latency_ms_4 = 0;  // 4 streams, pooled
+  // 4 streams, pooled: started together, so each stream's k-th frame arrives with the others'
+  // (cameras on one trigger); and staggered by a quarter of their frame period (free-running
+  // cameras on four robots, whose frames interleave).
+  double p50_latency_ms_4 = 0, p99_latency_ms_4 = 0;
+  double p50_latency_ms_4_staggered = 0, p99_latency_ms_4_staggered = 0;
   int tracked_fraction_pct = 0;  // answers in state TRACKING, one paced stream
   // Flooded: answers, server-side drops, and resident memory growth over a first flood and over
   // a second twice as long (flat memory: the second grows no more than the first).
