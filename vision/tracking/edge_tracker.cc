@@ -474,14 +474,17 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
   result.lost = result.matched < kMinMatches || result.matched_fraction < o.min_matched_fraction;
   const SurfaceAppearanceOptions surface_options;
   const bool check_surface = o.min_surface_agreement > 0;
-  // The final pose's view serves the surface test, its recording and the contour.
-  BuildView(st.geometry, model_, camera_, pose, &st.view);
-  if (!result.lost && check_surface && st.surface.laid_out()) {
-    const AppearanceMatch match = st.surface.Compare(st.view, gray, surface_options);
-    result.surface_patches = match.compared;
-    result.surface_agreement = match.agreement();
-    result.lost = match.compared >= kMinSurfacePatches &&
-                  match.agreement() < o.min_surface_agreement;
+  // The final pose's view serves the surface test, its recording and the contour (a frame lost
+  // by its edges needs only the predicted pose's).
+  if (!result.lost) {
+    BuildView(st.geometry, model_, camera_, pose, &st.view);
+    if (check_surface && st.surface.laid_out()) {
+      const AppearanceMatch match = st.surface.Compare(st.view, gray, surface_options);
+      result.surface_patches = match.compared;
+      result.surface_agreement = match.agreement();
+      result.lost = match.compared >= kMinSurfacePatches &&
+                    match.agreement() < o.min_surface_agreement;
+    }
   }
   if (result.lost) {
     result.pose = predicted;
