@@ -440,6 +440,14 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
         .NumberField("p99_latency_ms_4", stream->p99_latency_ms_4)
         .NumberField("p50_latency_ms_4_staggered", stream->p50_latency_ms_4_staggered)
         .NumberField("p99_latency_ms_4_staggered", stream->p99_latency_ms_4_staggered)
+        .NumberField("server_p50_latency_ms", stream->server_p50_latency_ms)
+        .NumberField("server_p99_latency_ms", stream->server_p99_latency_ms)
+        .NumberField("server_p50_latency_ms_4", stream->server_p50_latency_ms_4)
+        .NumberField("server_p99_latency_ms_4", stream->server_p99_latency_ms_4)
+        .NumberField("server_p50_latency_ms_4_staggered",
+                     stream->server_p50_latency_ms_4_staggered)
+        .NumberField("server_p99_latency_ms_4_staggered",
+                     stream->server_p99_latency_ms_4_staggered)
         .NumberField("paced_fps", kPacedFps)
         .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
         .IntField("flood_answers", stream->flood_answers)
@@ -497,6 +505,7 @@ struct StreamRun {
   uint64_t dropped = 0;
   double seconds = 0;
   std::vector<double> latencies_ms;
+  std::vector<double> server_latencies_ms;
 };
 
 // One stream of `frames` frames, sent at `fps` (0: as fast as the stream accepts them), the first
@@ -554,6 +563,7 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
     run.dropped = response.dropped_frames();
     if (response.frame_id() <= static_cast<uint64_t>(frames)) {
       run.latencies_ms.push_back((last - sent[response.frame_id()]) / 1000.0);
+      run.server_latencies_ms.push_back(response.latency_ms());
     }
   }
   writer.join();
@@ -631,9 +641,12 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   figures.fps_one_stream = one.seconds > 0 ? one.answers / one.seconds : 0;
   figures.p50_latency_ms = Percentile(one.latencies_ms, 0.5);
   figures.p99_latency_ms = Percentile(one.latencies_ms, 0.99);
+  figures.server_p50_latency_ms = Percentile(one.server_latencies_ms, 0.5);
+  figures.server_p99_latency_ms = Percentile(one.server_latencies_ms, 0.99);
   figures.tracked_fraction_pct = one.answers > 0 ? 100 * one.tracked / one.answers : 0;
   // Four streams, stream i's frames `stagger` * i after stream 0's.
-  const auto run_four = [&](std::chrono::microseconds stagger, double* p50, double* p99) {
+  const auto run_four = [&](std::chrono::microseconds stagger, double* p50, double* p99,
+                            double* server_p50, double* server_p99) {
     std::vector<StreamRun> four(4);
     std::vector<std::thread> threads;
     for (int i = 0; i < 4; ++i) {
@@ -642,20 +655,26 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       });
     }
     for (std::thread& t : threads) t.join();
-    std::vector<double> pooled;
+    std::vector<double> pooled, server;
     double fps = 0;
     for (const StreamRun& r : four) {
       fps += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
       pooled.insert(pooled.end(), r.latencies_ms.begin(), r.latencies_ms.end());
+      server.insert(server.end(), r.server_latencies_ms.begin(), r.server_latencies_ms.end());
     }
     *p50 = Percentile(pooled, 0.5);
     *p99 = Percentile(pooled, 0.99);
+    *server_p50 = Percentile(server, 0.5);
+    *server_p99 = Percentile(server, 0.99);
     return fps;
   };
   figures.fps_per_stream_4 =
-      run_four(std::chrono::microseconds(0), &figures.p50_latency_ms_4, &figures.p99_latency_ms_4);
+      run_four(std::chrono::microseconds(0), &figures.p50_latency_ms_4, &figures.p99_latency_ms_4,
+               &figures.server_p50_latency_ms_4, &figures.server_p99_latency_ms_4);
   (void)run_four(std::chrono::microseconds(static_cast<int64_t>(1e6 / kPacedFps)),
-                 &figures.p50_latency_ms_4_staggered, &figures.p99_latency_ms_4_staggered);
+                 &figures.p50_latency_ms_4_staggered, &figures.p99_latency_ms_4_staggered,
+                 &figures.server_p50_latency_ms_4_staggered,
+                 &figures.server_p99_latency_ms_4_staggered);
   // Overload: frames flooded as fast as the stream takes them. Two floods, the second twice as
   // long: memory that stays flat grows by no more the second time than the first.
   const double rss_before = ResidentMb();
@@ -670,12 +689,17 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       "stream, frames sent at %.0f fps: 1 stream %.0f fps (p50 %.2f ms, p99 %.2f ms, %d %% "
       "tracking); 4 streams at %.0f fps each: %.0f fps each (p50 %.2f ms, p99 %.2f ms; "
       "staggered: p50 %.2f ms, p99 %.2f ms)\n"
+      "server side: 1 stream p50 %.2f ms, p99 %.2f ms; 4 streams p50 %.2f ms, p99 %.2f ms; "
+      "staggered p50 %.2f ms, p99 %.2f ms\n"
       "flooded: %d answers, %u frames dropped; resident memory %+.1f MB over the first flood, "
       "%+.1f MB over the second (twice as long)\n",
       kPacedFps, figures.fps_one_stream, figures.p50_latency_ms, figures.p99_latency_ms,
       figures.tracked_fraction_pct, kPacedFps / 4, figures.fps_per_stream_4,
       figures.p50_latency_ms_4, figures.p99_latency_ms_4, figures.p50_latency_ms_4_staggered,
-      figures.p99_latency_ms_4_staggered, figures.flood_answers,
+      figures.p99_latency_ms_4_staggered, figures.server_p50_latency_ms,
+      figures.server_p99_latency_ms, figures.server_p50_latency_ms_4,
+      figures.server_p99_latency_ms_4, figures.server_p50_latency_ms_4_staggered,
+      figures.server_p99_latency_ms_4_staggered, figures.flood_answers,
       figures.dropped_frames, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
   (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
   std::error_code ignored;

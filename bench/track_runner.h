@@ -81,6 +81,11 @@ struct StreamFigures {
   // cameras on four robots, whose frames interleave).
   double p50_latency_ms_4 = 0, p99_latency_ms_4 = 0;
   double p50_latency_ms_4_staggered = 0, p99_latency_ms_4_staggered = 0;
+  // The same runs' server-side latency (TrackResponse.latency_ms: from the frame's arrival to its
+  // answer): the tracking and the admission gate, without the transport and the client.
+  double server_p50_latency_ms = 0, server_p99_latency_ms = 0;
+  double server_p50_latency_ms_4 = 0, server_p99_latency_ms_4 = 0;
+  double server_p50_latency_ms_4_staggered = 0, server_p99_latency_ms_4_staggered = 0;
   int tracked_fraction_pct = 0;  // answers in state TRACKING, one paced stream
   // Flooded: answers, server-side drops, and resident memory growth over a first flood and over
   // a second twice as long (flat memory: the second grows no more than the first).
