@@ -113,6 +113,7 @@ CaseScore ScoreCase(const EvalCase& c, const std::vector<Hypothesis>& hypotheses
   }
   s.reported = static_cast<int>(reported.size());
   s.count_correct = s.reported == s.instances;
+  if (!hypotheses.empty()) s.first_margin = hypotheses[0].margin;
   if (c.truth.empty()) {
     s.false_positive = !reported.empty();
     return s;

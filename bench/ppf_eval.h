@@ -83,6 +83,7 @@ struct Hypothesis {
   vision::RigidPose pose;
   bool present = true;
   double score = NAN;
+  double margin = NAN;  // a decisive pipeline's ShapeDetection::margin
 };
 
 struct CaseScore {
@@ -97,6 +98,9 @@ struct CaseScore {
   std::vector<PoseError> correct_errors;
   // Errors of the first hypothesis against the nearest instance, for diagnosing near misses.
   PoseError first_error;
+  // The first hypothesis' margin: in a scene without the object, how near the best spurious fit
+  // came to being reported (a false-positive rate of a few cases says little; this says more).
+  double first_margin = NAN;
 };
 
 // `hypotheses` best first. `decisive`: only present ones are reported.

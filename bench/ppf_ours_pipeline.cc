@@ -44,7 +44,7 @@ class OursPpfPipeline : public PpfPipeline {
     if (!r.ok()) return r.status();
     std::vector<Hypothesis> out;
     for (const vision::ShapeDetection& d : r->detections) {
-      out.push_back({.pose = d.pose, .present = d.present, .score = d.score});
+      out.push_back({.pose = d.pose, .present = d.present, .score = d.score, .margin = d.margin});
     }
     return out;
   }

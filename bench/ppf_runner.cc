@@ -566,6 +566,7 @@ std::string PpfJson(const PpfBenchResult& r, const std::string& command, bool qu
           .NumberField("translation_error_pct_diam",
                        100 * c.score.first_error.translation / c.diameter)
           .NumberField("rotation_error_deg", c.score.first_error.rotation_deg)
+          .NumberField("margin", c.score.first_margin)
           .NumberField("ms", c.ms)
           .EndObject();
     }

@@ -839,12 +839,14 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
                    [](const Hypothesis& a, const Hypothesis& b) { return a.score > b.score; });
 
   // --- decide and drop duplicates: the same centre, or sharing much of the scene support.
+  auto margin = [&options](const Hypothesis& h) {
+    return h.score - options.continuation_penalty * h.outline_continuation -
+           options.free_space_penalty * h.free_space_violation - options.decision_threshold;
+  };
   std::vector<const Hypothesis*> kept;
   for (const Hypothesis& h : hyps) {
     if (static_cast<int>(kept.size()) >= options.max_instances) break;
-    const bool present = h.score - options.continuation_penalty * h.outline_continuation -
-                                 options.free_space_penalty * h.free_space_violation >=
-                             options.decision_threshold &&
+    const bool present = margin(h) >= 0 &&
                          h.free_space_violation <= options.max_free_space_violation &&
                          h.visible >= options.min_visible_points;
     if (!present) continue;
@@ -860,13 +862,14 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
     }
     if (!duplicate) kept.push_back(&h);
   }
-  auto to_detection = [&fine](const Hypothesis& h, bool present, int instance) {
+  auto to_detection = [&fine, &margin](const Hypothesis& h, bool present, int instance) {
     ShapeDetection d;
     d.support.reserve(h.support.size());
     for (int i : h.support) d.support.push_back(fine.points[i]);
     d.pose = h.pose;
     d.score = h.score;
     d.present = present;
+    d.margin = margin(h);
     d.instance = instance;
     d.votes = h.votes;
     d.free_space_violation = h.free_space_violation;

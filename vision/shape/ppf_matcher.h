@@ -78,6 +78,10 @@ struct ShapeDetection {
   double score = 0;     // in [0,1]: fraction of the model surface visible from the sensor that the
                         // scene supports
   bool present = false;
+  // score - continuation_penalty * outline_continuation - free_space_penalty *
+  // free_space_violation - decision_threshold: by how much the presence test is passed (>= 0) or
+  // failed. A present detection also meets the hard limits (free space, visible points).
+  double margin = 0;
   int instance = 0;     // 0-based among present ones
   double votes = 0;     // the pose cluster's accumulated votes
   // Fraction of visible model points in front of the measured surface (by more than

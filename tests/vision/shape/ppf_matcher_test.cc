@@ -102,6 +102,12 @@ TEST_F(SyntheticTest, FindsTheObjectInClutter) {
   EXPECT_LT(d.free_space_violation, 0.05);
   EXPECT_GT(d.visible_points, 100);
   EXPECT_GT(d.votes, 0);
+  const PpfMatchOptions o;
+  EXPECT_NEAR(d.margin,
+              d.score - o.continuation_penalty * d.outline_continuation -
+                  o.free_space_penalty * d.free_space_violation - o.decision_threshold,
+              1e-12);
+  EXPECT_GT(d.margin, 0);
 }
 
 TEST_F(SyntheticTest, ToleratesNoiseAndEstimatesMissingNormals) {
@@ -182,9 +188,10 @@ TEST_F(SyntheticTest, ObjectFreeScenesAreAbsent) {
   for (uint32_t seed = 31; seed < 36; ++seed) {
     const ShapeRecognition r = Recognize(*model_, ObjectScene({}, seed, 0, 12));
     false_positives += PresentCount(r);
-    // The best rejected hypothesis is still reported.
+    // The best rejected hypothesis is still reported, with the margin by which it failed.
     if (!r.detections.empty()) {
       EXPECT_FALSE(r.detections[0].present);
+      EXPECT_LT(r.detections[0].margin, 0);
     }
   }
   EXPECT_EQ(false_positives, 0);
