@@ -113,7 +113,15 @@ CaseScore ScoreCase(const EvalCase& c, const std::vector<Hypothesis>& hypotheses
   }
   s.reported = static_cast<int>(reported.size());
   s.count_correct = s.reported == s.instances;
-  if (!hypotheses.empty()) s.first_margin = hypotheses[0].margin;
+  for (const Hypothesis& h : hypotheses) {
+    bool on_instance = false;
+    if (!c.truth.empty()) {
+      PoseError e;
+      NearestInstance(c, h.pose, &e);
+      on_instance = IsCorrect(e, c.diameter);
+    }
+    s.decisions.push_back({h.margin, !decisive || h.present, on_instance});
+  }
   if (c.truth.empty()) {
     s.false_positive = !reported.empty();
     return s;

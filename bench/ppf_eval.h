@@ -98,9 +98,17 @@ struct CaseScore {
   std::vector<PoseError> correct_errors;
   // Errors of the first hypothesis against the nearest instance, for diagnosing near misses.
   PoseError first_error;
-  // The first hypothesis' margin: in a scene without the object, how near the best spurious fit
-  // came to being reported (a false-positive rate of a few cases says little; this says more).
-  double first_margin = NAN;
+  // Every hypothesis returned (ours: the present ones, or else the best-scoring rejected one), in
+  // order: its margin, whether it was reported present, and whether it lies on an instance of
+  // the object (correct by Drost's rule against the nearest). How near a spurious fit came to
+  // being reported, or a true one to being missed, says more than a false-positive rate over a
+  // few dozen scenes.
+  struct Decision {
+    double margin = NAN;
+    bool present = false;
+    bool on_instance = false;
+  };
+  std::vector<Decision> decisions;
 };
 
 // `hypotheses` best first. `decisive`: only present ones are reported.

@@ -566,9 +566,16 @@ std::string PpfJson(const PpfBenchResult& r, const std::string& command, bool qu
           .NumberField("translation_error_pct_diam",
                        100 * c.score.first_error.translation / c.diameter)
           .NumberField("rotation_error_deg", c.score.first_error.rotation_deg)
-          .NumberField("margin", c.score.first_margin)
-          .NumberField("ms", c.ms)
-          .EndObject();
+          .NumberField("ms", c.ms);
+      j.BeginArray("hypotheses");
+      for (const CaseScore::Decision& d : c.score.decisions) {
+        j.BeginObject()
+            .NumberField("margin", d.margin)
+            .BoolField("present", d.present)
+            .BoolField("on_instance", d.on_instance)
+            .EndObject();
+      }
+      j.EndArray().EndObject();
     }
     j.EndArray();
   }
