@@ -433,22 +433,19 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     json.BeginObject("stream")
         .IntField("frames_per_stream", stream->frames_per_stream)
         .NumberField("fps_one_stream", stream->fps_one_stream)
-        .NumberField("fps_per_stream_4", stream->fps_per_stream_4)
-        .NumberField("p50_latency_ms", stream->p50_latency_ms)
-        .NumberField("p99_latency_ms", stream->p99_latency_ms)
-        .NumberField("p50_latency_ms_4", stream->p50_latency_ms_4)
-        .NumberField("p99_latency_ms_4", stream->p99_latency_ms_4)
-        .NumberField("p50_latency_ms_4_staggered", stream->p50_latency_ms_4_staggered)
-        .NumberField("p99_latency_ms_4_staggered", stream->p99_latency_ms_4_staggered)
-        .NumberField("server_p50_latency_ms", stream->server_p50_latency_ms)
-        .NumberField("server_p99_latency_ms", stream->server_p99_latency_ms)
-        .NumberField("server_p50_latency_ms_4", stream->server_p50_latency_ms_4)
-        .NumberField("server_p99_latency_ms_4", stream->server_p99_latency_ms_4)
-        .NumberField("server_p50_latency_ms_4_staggered",
-                     stream->server_p50_latency_ms_4_staggered)
-        .NumberField("server_p99_latency_ms_4_staggered",
-                     stream->server_p99_latency_ms_4_staggered)
-        .NumberField("paced_fps", kPacedFps)
+        .NumberField("fps_per_stream_4", stream->fps_per_stream_4);
+    // Keys "[server_]p50_latency_ms[_4[_staggered]]" and the same for p99.
+    const auto latency = [&json](const char* side, const char* run, const LatencyMs& l) {
+      json.NumberField(absl::StrCat(side, "p50_latency_ms", run), l.p50)
+          .NumberField(absl::StrCat(side, "p99_latency_ms", run), l.p99);
+    };
+    latency("", "", stream->latency);
+    latency("", "_4", stream->latency_4);
+    latency("", "_4_staggered", stream->latency_4_staggered);
+    latency("server_", "", stream->server_latency);
+    latency("server_", "_4", stream->server_latency_4);
+    latency("server_", "_4_staggered", stream->server_latency_4_staggered);
+    json.NumberField("paced_fps", kPacedFps)
         .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
         .IntField("flood_answers", stream->flood_answers)
         .NumberField("rss_growth_first_flood_mb", stream->rss_growth_first_flood_mb)
@@ -487,10 +484,13 @@ double ResidentMb() {
   return resident * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1 << 20);
 }
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
+LatencyMs Percentiles(std::vector<double> v) {
+  if (v.empty()) return {};
   std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+  const auto at = [&v](double q) {
+    return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
+  };
+  return {at(0.5), at(0.99)};
 }
 
 void PoseProto(const vision::SE3& pose, recognition::v1::Pose& out) {
@@ -639,14 +639,16 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   // every processed frame is the next in the sequence and the motion between them stays real.
   const StreamRun one = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps);
   figures.fps_one_stream = one.seconds > 0 ? one.answers / one.seconds : 0;
-  figures.p50_latency_ms = Percentile(one.latencies_ms, 0.5);
-  figures.p99_latency_ms = Percentile(one.latencies_ms, 0.99);
-  figures.server_p50_latency_ms = Percentile(one.server_latencies_ms, 0.5);
-  figures.server_p99_latency_ms = Percentile(one.server_latencies_ms, 0.99);
+  figures.latency = Percentiles(one.latencies_ms);
+  figures.server_latency = Percentiles(one.server_latencies_ms);
   figures.tracked_fraction_pct = one.answers > 0 ? 100 * one.tracked / one.answers : 0;
-  // Four streams, stream i's frames `stagger` * i after stream 0's.
-  const auto run_four = [&](std::chrono::microseconds stagger, double* p50, double* p99,
-                            double* server_p50, double* server_p99) {
+  // Four streams, stream i's frames `stagger` * i after stream 0's: their mean answers a second
+  // and pooled latencies.
+  struct FourStreams {
+    double fps = 0;
+    LatencyMs client, server;
+  };
+  const auto run_four = [&](std::chrono::microseconds stagger) {
     std::vector<StreamRun> four(4);
     std::vector<std::thread> threads;
     for (int i = 0; i < 4; ++i) {
@@ -655,26 +657,25 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       });
     }
     for (std::thread& t : threads) t.join();
-    std::vector<double> pooled, server;
-    double fps = 0;
+    std::vector<double> client, server;
+    FourStreams out;
     for (const StreamRun& r : four) {
-      fps += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
-      pooled.insert(pooled.end(), r.latencies_ms.begin(), r.latencies_ms.end());
+      out.fps += (r.seconds > 0 ? r.answers / r.seconds : 0) / 4;
+      client.insert(client.end(), r.latencies_ms.begin(), r.latencies_ms.end());
       server.insert(server.end(), r.server_latencies_ms.begin(), r.server_latencies_ms.end());
     }
-    *p50 = Percentile(pooled, 0.5);
-    *p99 = Percentile(pooled, 0.99);
-    *server_p50 = Percentile(server, 0.5);
-    *server_p99 = Percentile(server, 0.99);
-    return fps;
+    out.client = Percentiles(std::move(client));
+    out.server = Percentiles(std::move(server));
+    return out;
   };
-  figures.fps_per_stream_4 =
-      run_four(std::chrono::microseconds(0), &figures.p50_latency_ms_4, &figures.p99_latency_ms_4,
-               &figures.server_p50_latency_ms_4, &figures.server_p99_latency_ms_4);
-  (void)run_four(std::chrono::microseconds(static_cast<int64_t>(1e6 / kPacedFps)),
-                 &figures.p50_latency_ms_4_staggered, &figures.p99_latency_ms_4_staggered,
-                 &figures.server_p50_latency_ms_4_staggered,
-                 &figures.server_p99_latency_ms_4_staggered);
+  const FourStreams in_step = run_four(std::chrono::microseconds(0));
+  const FourStreams staggered =
+      run_four(std::chrono::microseconds(static_cast<int64_t>(1e6 / kPacedFps)));
+  figures.fps_per_stream_4 = in_step.fps;
+  figures.latency_4 = in_step.client;
+  figures.server_latency_4 = in_step.server;
+  figures.latency_4_staggered = staggered.client;
+  figures.server_latency_4_staggered = staggered.server;
   // Overload: frames flooded as fast as the stream takes them. Two floods, the second twice as
   // long: memory that stays flat grows by no more the second time than the first.
   const double rss_before = ResidentMb();
@@ -693,13 +694,13 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       "staggered p50 %.2f ms, p99 %.2f ms\n"
       "flooded: %d answers, %u frames dropped; resident memory %+.1f MB over the first flood, "
       "%+.1f MB over the second (twice as long)\n",
-      kPacedFps, figures.fps_one_stream, figures.p50_latency_ms, figures.p99_latency_ms,
+      kPacedFps, figures.fps_one_stream, figures.latency.p50, figures.latency.p99,
       figures.tracked_fraction_pct, kPacedFps / 4, figures.fps_per_stream_4,
-      figures.p50_latency_ms_4, figures.p99_latency_ms_4, figures.p50_latency_ms_4_staggered,
-      figures.p99_latency_ms_4_staggered, figures.server_p50_latency_ms,
-      figures.server_p99_latency_ms, figures.server_p50_latency_ms_4,
-      figures.server_p99_latency_ms_4, figures.server_p50_latency_ms_4_staggered,
-      figures.server_p99_latency_ms_4_staggered, figures.flood_answers,
+      figures.latency_4.p50, figures.latency_4.p99, figures.latency_4_staggered.p50,
+      figures.latency_4_staggered.p99, figures.server_latency.p50, figures.server_latency.p99,
+      figures.server_latency_4.p50, figures.server_latency_4.p99,
+      figures.server_latency_4_staggered.p50, figures.server_latency_4_staggered.p99,
+      figures.flood_answers,
       figures.dropped_frames, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
   (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
   std::error_code ignored;

@@ -70,22 +70,22 @@ absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
 // motion stays continuous) from the frame-1 ground truth. Throughput and latency with frames paced
 // at 240 fps (one stream) and 60 fps each (4 streams, in step and staggered); overload with frames
 // flooded.
+struct LatencyMs {
+  double p50 = 0, p99 = 0;
+};
+
 struct StreamFigures {
   int frames_per_stream = 0;
   double fps_one_stream = 0;    // answers a second, one stream
   double fps_per_stream_4 = 0;  // the same, each of 4 concurrent streams (their mean)
-  // Client-side, from sending a frame to receiving its answer, over answered frames.
-  double p50_latency_ms = 0, p99_latency_ms = 0;      // one stream
-  // 4 streams, pooled: started together, so each stream's k-th frame arrives with the others'
-  // (cameras on one trigger); and staggered by a quarter of their frame period (free-running
+  // Client-side, from sending a frame to receiving its answer, over answered frames: one stream;
+  // 4 streams pooled, started together, so each stream's k-th frame arrives with the others'
+  // (cameras on one trigger); and 4 staggered by a quarter of their frame period (free-running
   // cameras on four robots, whose frames interleave).
-  double p50_latency_ms_4 = 0, p99_latency_ms_4 = 0;
-  double p50_latency_ms_4_staggered = 0, p99_latency_ms_4_staggered = 0;
+  LatencyMs latency, latency_4, latency_4_staggered;
   // The same runs' server-side latency (TrackResponse.latency_ms: from the frame's arrival to its
   // answer): the tracking and the admission gate, without the transport and the client.
-  double server_p50_latency_ms = 0, server_p99_latency_ms = 0;
-  double server_p50_latency_ms_4 = 0, server_p99_latency_ms_4 = 0;
-  double server_p50_latency_ms_4_staggered = 0, server_p99_latency_ms_4_staggered = 0;
+  LatencyMs server_latency, server_latency_4, server_latency_4_staggered;
   int tracked_fraction_pct = 0;  // answers in state TRACKING, one paced stream
   // Flooded: answers, server-side drops, and resident memory growth over a first flood and over
   // a second twice as long (flat memory: the second grows no more than the first).
