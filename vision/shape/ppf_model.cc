@@ -22,6 +22,8 @@ constexpr float kNormalGroupAngle = static_cast<float>(30 * M_PI / 180);  // Vid
 constexpr char kMagic[] = "PPFM";
 constexpr uint32_t kVersion = 1;
 constexpr int kMaxSymmetries = 64;  // the largest finite rotation group of a solid is 60
+// How far SelfOverlap's refinement may turn a candidate symmetry (an axis off by a degree or so).
+constexpr double kMaxSymmetryRefinement = 5 * M_PI / 180;
 
 bool Finite(const Eigen::Vector3f& v) { return v.allFinite(); }
 
@@ -74,6 +76,10 @@ absl::Status BuildTable(PpfModel& model, const StopRequested& stop) {
   return absl::OkStatus();
 }
 
+double RotationAngle(const Eigen::Matrix3d& r) {
+  return std::acos(std::clamp((r.trace() - 1) / 2, -1.0, 1.0));
+}
+
 // Fraction of the sampled model points that, rotated by `s` about the centre, lie on the input
 // surface: within `tol` of the tangent plane of an input point at most 2 tol away whose normal
 // agrees within 30 degrees. The input, not a voxel sample, is the target (voxel averages blur the
@@ -82,8 +88,15 @@ absl::Status BuildTable(PpfModel& model, const StopRequested& stop) {
 // Before testing, `s` is refined by a few point-to-plane ICP steps of the rotated sample onto the
 // input: candidate axes from a noisy sample are off by a degree or so, which moves points far from
 // the axis by more than the tolerance. On return `s` holds the refined rotation.
+//
+// A refinement that turns `s` by more than kMaxSymmetryRefinement is no symmetry (overlap 0): the
+// identity overlaps best of all, and an object slender about an axis (the happy Buddha, r <= 0.2
+// of its diameter) overlaps itself within the tolerance under a rotation of 7 degrees about it, so
+// a 45-degree candidate slid down to 7 degrees, and its closure made 51 "symmetries" that merged
+// every spin of the statue into one pose cluster (docs/results.md).
 double SelfOverlap(const PpfModel& model, const OrientedCloud& input, const CloudGrid& input_grid,
                    Eigen::Matrix3d& s, float tol) {
+  const Eigen::Matrix3d candidate = s;
   const Eigen::Vector3d c = model.centre;
   Eigen::Matrix3d rot = s;
   Eigen::Vector3d trans = c - s * c;
@@ -126,11 +139,8 @@ double SelfOverlap(const PpfModel& model, const OrientedCloud& input, const Clou
     trans = dr * trans + x.tail<3>();
   }
   s = rot;
-  return pts.empty() ? 0 : static_cast<double>(hits) / static_cast<double>(pts.size());
-}
-
-double RotationAngle(const Eigen::Matrix3d& r) {
-  return std::acos(std::clamp((r.trace() - 1) / 2, -1.0, 1.0));
+  if (pts.empty() || RotationAngle(candidate.transpose() * rot) > kMaxSymmetryRefinement) return 0;
+  return static_cast<double>(hits) / static_cast<double>(pts.size());
 }
 
 // Finds the model's rotational symmetries (see PpfModel). Candidate axes through the centre: the

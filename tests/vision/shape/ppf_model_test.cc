@@ -2,14 +2,19 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 #include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "absl/status/status.h"
+#include "tests/test_data.h"
 #include "tests/vision/shape/ppf_synthetic.h"
 #include "vision/shape/ppf_features.h"
+#include "vision/shape/shape_input.h"
 
 namespace vision {
 namespace {
@@ -45,6 +50,36 @@ TEST(PpfModelTest, LearnsAsymmetricObject) {
   EXPECT_EQ(model.symmetries.size(), 1u);
   EXPECT_FALSE(model.continuous_symmetry);
   EXPECT_GT(PpfModelMemoryBytes(model), model.entries.size() * sizeof(PpfEntry));
+}
+
+// A statue-like object: tall and slender about its vertical axis (at most 0.15 of its height from
+// it), with an arm, a head off the axis and a base: no symmetry. Any object overlaps itself within
+// the tolerance under a small enough turn about such an axis; a candidate symmetry refined down to
+// one once passed, and its closure gave dozens of "symmetries".
+ppftest::Shape SlenderStatue() {
+  return {{ppftest::Part::kEllipsoid, {0, 0, 0}, {0.025, 0.1, 0.02}},
+          {ppftest::Part::kBox, {0.02, 0.03, 0.008}, {0.012, 0.025, 0.008}},
+          {ppftest::Part::kEllipsoid, {-0.006, 0.11, 0.004}, {0.014, 0.016, 0.012}},
+          {ppftest::Part::kBox, {0.004, -0.1, -0.003}, {0.03, 0.01, 0.022}}};
+}
+
+TEST(PpfModelTest, ASlenderStatueHasNoSymmetry) {
+  const PpfModel model = LearnOrDie(ppftest::SampleShape(SlenderStatue(), kDensity, 11));
+  EXPECT_FALSE(model.continuous_symmetry);
+  EXPECT_EQ(model.symmetries.size(), 1u);
+}
+
+// The happy Buddha (Stanford), the statue that showed it: 51 symmetries of 7 degrees each.
+TEST(PpfModelTest, TheHappyBuddhaHasNoSymmetry) {
+  RECOG_REQUIRE_FILE(path, testdata::Shared("3d/stanford_retrieval/models/happy_vrip_res3_0.ply"));
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  absl::StatusOr<ShapeFile> file = ReadShapeFile(bytes, ShapeFileFormat::kPly, 1);
+  ASSERT_TRUE(file.ok()) << file.status();
+  ASSERT_TRUE(file->summary.has_normals);
+  const PpfModel model = LearnOrDie(file->cloud);
+  EXPECT_FALSE(model.continuous_symmetry);
+  EXPECT_EQ(model.symmetries.size(), 1u);
 }
 
 TEST(PpfModelTest, FindsTheCuboidsFourSymmetries) {
