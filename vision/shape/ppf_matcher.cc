@@ -41,6 +41,7 @@ struct Candidate {
 struct Hypothesis {
   RigidPose pose;
   double votes = 0;
+  double rough_fit = 0;  // SupportedFacingFraction of the unrefined pose (prescored clusters only)
   double score = 0, free_space_violation = 0, outline_continuation = 0;
   int visible = 0, supported = 0;
   std::vector<int> support;  // fine-scene indices that support it, sorted
@@ -328,6 +329,28 @@ void Icp(const OrientedCloud& model_pts, const OrientedCloud& scene, const Cloud
   }
 }
 
+// Fraction of the model points facing the sensor at `pose` that have a scene point within
+// `radius` whose normal agrees within 60 degrees: how well an unrefined pose fits, without
+// visibility (PpfMatchOptions::prescored_clusters).
+double SupportedFacingFraction(const OrientedCloud& model_pts, const OrientedCloud& scene,
+                               const CloudGrid& grid, float radius, const RigidPose& pose) {
+  const Eigen::Matrix3f r = pose.rotation.cast<float>();
+  const Eigen::Vector3f t = pose.translation.cast<float>();
+  int facing = 0, supported = 0;
+  for (size_t i = 0; i < model_pts.points.size(); ++i) {
+    const Eigen::Vector3f p = r * model_pts.points[i] + t;
+    const Eigen::Vector3f n = r * model_pts.normals[i];
+    if (n.dot(p) >= 0) continue;
+    ++facing;
+    bool hit = false;
+    grid.ForEachWithin(p, radius, [&](int j, const Eigen::Vector3f&, float) {
+      hit = hit || scene.normals[j].dot(n) >= 0.5f;
+    });
+    if (hit) ++supported;
+  }
+  return facing > 0 ? static_cast<double>(supported) / facing : 0;
+}
+
 // --- verification ------------------------------------------------------------------------------
 
 // Minimum range per angular cell (u = x/z, v = y/z) over a bounded window; empty cells are +inf.
@@ -557,6 +580,7 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
                   o.reference_stride >= 1 && o.peaks_per_reference >= 1 &&
                   o.peaks_per_reference <= 8 && o.cluster_distance > 0 &&
                   o.cluster_angle_deg > 0 && o.hypotheses >= 1 &&
+                  o.prescored_clusters >= 0 && o.prescored_clusters <= 4096 &&
                   o.refine_sampling_distance >= 0.005 && o.refine_sampling_distance <= 0.5 &&
                   o.icp_iterations >= 0 && o.inlier_distance > 0 && o.inlier_distance <= 0.5 &&
                   o.inlier_angle_deg > 0 && o.inlier_angle_deg <= 180 &&
@@ -771,9 +795,22 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
   absl::Status status;
   std::vector<Hypothesis> hyps = ClusterPoses(model, candidates, options, stop, &status);
   if (!status.ok()) return status;
-  if (hyps.size() > static_cast<size_t>(options.hypotheses)) hyps.resize(options.hypotheses);
   const float icp_cell = static_cast<float>(0.05 * diameter);
   const CloudGrid icp_grid(fine.points, icp_cell);
+  if (options.prescored_clusters > options.hypotheses &&
+      hyps.size() > static_cast<size_t>(options.hypotheses)) {
+    if (hyps.size() > static_cast<size_t>(options.prescored_clusters)) {
+      hyps.resize(options.prescored_clusters);
+    }
+    for (Hypothesis& h : hyps) {
+      if (Stopped(stop)) return Cancelled();
+      h.rough_fit = SupportedFacingFraction(model.points, fine, icp_grid, 0.5f * icp_cell, h.pose);
+    }
+    std::stable_sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      return a.rough_fit > b.rough_fit;
+    });
+  }
+  if (hyps.size() > static_cast<size_t>(options.hypotheses)) hyps.resize(options.hypotheses);
   // Coarse-to-fine radii of ddist / 2 then 0.3 ddist: the clusters' averaged poses are within
   // about half a voting voxel, and small radii visit 8 grid cells instead of 27.
   const int coarse_its = std::max(1, options.icp_iterations / 2);

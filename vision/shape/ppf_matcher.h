@@ -26,6 +26,15 @@ struct PpfMatchOptions {
   double cluster_distance = 0.1;     // pose clusters: centre distance, fraction of the diameter
   double cluster_angle_deg = 24;     // and rotation distance (two angle bins), symmetry-aware
   int hypotheses = 16;               // best clusters refined and verified
+  // Which clusters those are: the `prescored_clusters` with the most votes (at most 4096) are
+  // ranked by a rough fit of their unrefined pose (the fraction of the facing model points with a
+  // scene point within ddist / 2), and the best `hypotheses` of them refined (values <= hypotheses:
+  // the most voted). Votes alone ranked the true pose of a happy Buddha in a bin 28th to 89th,
+  // behind poses fitted to the walls and the other objects (its misses on the test seeds, where
+  // this was diagnosed; the value was chosen on the tuning seeds). There, 64 / 128 / 256:
+  // recognition 97.2 % (votes) -> 98.6 / 99.1 / 98.6 %, false positives 1.8 % -> 0 at each;
+  // 1.35x the time of the Mian chef at 128 (docs/results.md).
+  int prescored_clusters = 128;
   double refine_sampling_distance = 0.02;  // voxel of the scene ICP and verification use
   int icp_iterations = 20;         // per hypothesis, over coarse-to-fine correspondence radii
   double inlier_distance = 0.02;   // a visible model point is supported within this distance
