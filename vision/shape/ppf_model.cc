@@ -24,6 +24,8 @@ constexpr uint32_t kVersion = 1;
 constexpr int kMaxSymmetries = 64;  // the largest finite rotation group of a solid is 60
 // How far SelfOverlap's refinement may turn a candidate symmetry (an axis off by a degree or so).
 constexpr double kMaxSymmetryRefinement = 5 * M_PI / 180;
+// The smallest rotation a found symmetry group can hold: 2 pi / 8, less the refinement.
+constexpr double kMinSymmetryAngle = 2 * M_PI / 8 - kMaxSymmetryRefinement;
 
 bool Finite(const Eigen::Vector3f& v) { return v.allFinite(); }
 
@@ -434,6 +436,15 @@ absl::StatusOr<PpfModel> DecodePpfModel(std::string_view bytes) {
     }
   }
   if (!m.symmetries[0].isIdentity(1e-9)) return bad("first symmetry is not the identity");
+  // FindSymmetries builds groups from rotations of order 2 to 8: none holds a rotation under 45
+  // degrees. Models learned before its refinement was bounded (kMaxSymmetryRefinement) may hold a
+  // spurious group of small turns about a slender object's axis; it is dropped (no symmetry, what
+  // relearning gives such an object) rather than refusing a stored model.
+  if (std::any_of(m.symmetries.begin() + 1, m.symmetries.end(), [](const Eigen::Matrix3d& s) {
+        return RotationAngle(s) < kMinSymmetryAngle;
+      })) {
+    m.symmetries.resize(1);
+  }
   if (!GetCloud(r, &m.points) || m.points.points.empty() ||
       m.points.points.size() > kMaxSampledPoints) {
     return bad("sampled points");

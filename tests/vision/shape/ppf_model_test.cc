@@ -200,6 +200,20 @@ TEST(PpfModelTest, CodecRoundTrips) {
   EXPECT_EQ(EncodePpfModel(*decoded), blob);
 }
 
+// A model stored before the symmetry search was fixed: a group of 7-degree turns is dropped.
+TEST(PpfModelTest, DecodingDropsAGroupOfSmallTurns) {
+  PpfModel model = LearnOrDie(ppftest::SampleShape(ppftest::AsymmetricObject(), 5000, 12));
+  ASSERT_EQ(model.symmetries.size(), 1u);
+  for (int k = 1; k < 4; ++k) {
+    model.symmetries.push_back(
+        Eigen::AngleAxisd(k * 7 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix());
+  }
+  absl::StatusOr<PpfModel> decoded = DecodePpfModel(EncodePpfModel(model));
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->symmetries.size(), 1u);
+  EXPECT_TRUE(decoded->symmetries[0].isIdentity(1e-9));
+}
+
 TEST(PpfModelTest, EveryTruncationIsInvalid) {
   // Coarse options keep the blob small enough to decode every prefix.
   const PpfModel model =
