@@ -289,7 +289,8 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
 
   const uint64_t seed_base = options.tuning ? kTuningSeedBase : kTestSeedBase;
   const int per_count = options.quick ? kQuickScenesPerCount : kScenesPerCount;
-  const int absent = options.quick ? kQuickAbsentScenes : kAbsentScenes;
+  const int absent =
+      options.quick ? kQuickAbsentScenes : std::clamp(options.absent_scenes, 0, kMaxAbsentScenes);
   result.seeds = absl::StrFormat("%s seeds %d-%d", options.tuning ? "tuning" : "test", seed_base,
                                  seed_base + 2 * per_count + absent - 1);
 

@@ -24,6 +24,9 @@ struct PpfBenchOptions {
   bool quick = false;   // a few scenes of every set, Mian parasaurolophus on the 12k rs1
   bool tuning = false;  // synthetic tuning seeds instead of the test seeds
   bool sweep = false;   // also ddist x scene sampling for both pipelines, see RunPpfBench
+  // Scenes without the target per target object (not with quick): more evidence on false
+  // positives, within each seed range's reserve (kMaxAbsentScenes).
+  int absent_scenes = 5;
   std::vector<std::string> pipelines = {"ours", "opencv"};  // which of them run
   // Single-case mode (all three set): only this Mian-format case runs.
   std::filesystem::path model, scene, gt;
@@ -32,7 +35,7 @@ struct PpfBenchOptions {
 
 // Synthetic set sizes per target object: scenes with one instance, with two, without the target.
 inline constexpr int kScenesPerCount = 10;
-inline constexpr int kAbsentScenes = 5;
+inline constexpr int kMaxAbsentScenes = 30;  // 2 x 10 + 30 seeds: the 50 each range reserves
 inline constexpr int kQuickScenesPerCount = 1;
 inline constexpr int kQuickAbsentScenes = 1;
 // Noise as a fraction of the target's diameter, the seed's figures.

@@ -2,6 +2,7 @@
 #include <malloc.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -28,6 +29,7 @@ constexpr std::string_view kUsage =
     "       recog-bench repeatability [--json FILE] [--opencv-data DIR] [--quick]\n"
     "       recog-bench ppf [--json FILE] [--shared-data DIR] [--surface-data DIR]\n"
     "                       [--quick] [--tuning] [--sweep] [--pipeline ours|opencv]...\n"
+    "                       [--absent-scenes N]\n"
     "       recog-bench ppf --model F --scene F --gt F [--units mm|m] [--json FILE]\n"
     "       recog-bench track [--json FILE] [--dataset DIR]... [--shared-data DIR] [--quick]\n"
     "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
@@ -225,7 +227,8 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
     } else if (a == "--sweep") {
       options.sweep = true;
     } else if (a == "--json" || a == "--shared-data" || a == "--surface-data" || a == "--model" ||
-               a == "--scene" || a == "--gt" || a == "--units" || a == "--pipeline") {
+               a == "--scene" || a == "--gt" || a == "--units" || a == "--pipeline" ||
+               a == "--absent-scenes") {
       if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
       const std::string_view v = args[++i];
       if (a == "--json") json_path = v;
@@ -240,6 +243,15 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
           return Usage("--pipeline is ours, opencv, opencv-sample, ours-with-planes or pcl");
         }
         pipelines.emplace_back(v);
+      }
+      if (a == "--absent-scenes") {
+        const int max = bench::kMaxAbsentScenes;
+        int n = -1;
+        const auto [end, error] = std::from_chars(v.data(), v.data() + v.size(), n);
+        if (error != std::errc() || end != v.data() + v.size() || n < 0 || n > max) {
+          return Usage("--absent-scenes is 0 to " + std::to_string(max));
+        }
+        options.absent_scenes = n;
       }
       if (a == "--units") {
         if (v != "mm" && v != "m") return Usage("--units is mm or m");
