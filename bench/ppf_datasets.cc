@@ -159,17 +159,12 @@ std::vector<Eigen::Vector3f> MeshVertexNormals(const std::vector<Eigen::Vector3f
   return normals;
 }
 
-absl::StatusOr<RealSet> LoadMianRs1(const fs::path& shared_data,
-                                    const fs::path& opencv_surface_data, bool decimated,
-                                    const std::string& only) {
+namespace {
+
+// Mian scene `number` from `scene_path` with its targets (see LoadMianRs1), as set `set`.
+absl::Status LoadMianScene(const fs::path& shared_data, const fs::path& scene_path, int number,
+                           const std::string& only, RealSet& set) {
   const fs::path mian = shared_data / "3d" / "uwa_mian";
-  RealSet set;
-  set.name = "mian_rs1";
-  fs::path scene_path = opencv_surface_data / "rs1_normals.ply";
-  if (decimated || !fs::exists(scene_path)) {
-    if (!decimated) set.notes.push_back(scene_path.string() + " missing: using the 12k decimation");
-    scene_path = mian / "scenes" / "rs1_normals2.ply";
-  }
   absl::StatusOr<vision::OrientedCloud> scene = LoadPlyCloud(scene_path, 0.001);
   if (!scene.ok()) return scene.status();
   set.scenes.push_back({scene_path.stem().string(), *std::move(scene)});
@@ -184,24 +179,26 @@ absl::StatusOr<RealSet> LoadMianRs1(const fs::path& shared_data,
       std::string name;
       double pct;
       in >> name >> pct;
-      if (s == 1) occlusion[name] = pct / 100;
+      if (s == number) occlusion[name] = pct / 100;
     }
   } else {
-    set.notes.push_back("occlusion.txt missing: rs1 cases count as < 84 % occluded");
+    set.notes.push_back(absl::StrCat("occlusion.txt missing: rs", number,
+                                     " cases count as < 84 % occluded"));
   }
   struct Target {
     std::string name, file, gt, short_name;
   };
   const std::vector<Target> targets = {
-      {"chef", "cheff2_simple.ply", "chef-rs1.xf", "chef"},
-      {"chicken", "chicken3.ply", "chicken-rs1.xf", "chicken"},
-      {"parasaurolophus", "parasaurolophus_6700.ply", "parasaurolophus-rs1.xf", "para"},
+      {"chef", "cheff2_simple.ply", "chef", "chef"},
+      {"chicken", "chicken3.ply", "chicken", "chicken"},
+      {"parasaurolophus", "parasaurolophus_6700.ply", "parasaurolophus", "para"},
   };
   for (const Target& t : targets) {
     if (!only.empty() && t.name != only) continue;
     absl::StatusOr<vision::OrientedCloud> cloud = LoadPlyCloud(mian / "models" / t.file, 0.001);
     if (!cloud.ok()) return cloud.status();
-    absl::StatusOr<Eigen::Matrix4d> gt = ReadXf(mian / "ground_truth" / t.gt);
+    absl::StatusOr<Eigen::Matrix4d> gt =
+        ReadXf(mian / "ground_truth" / absl::StrCat(t.gt, "-rs", number, ".xf"));
     if (!gt.ok()) return gt.status();
     set.models.push_back(MakeModel(t.name, *std::move(cloud)));
     const auto occ = occlusion.find(t.short_name);
@@ -210,9 +207,34 @@ absl::StatusOr<RealSet> LoadMianRs1(const fs::path& shared_data,
          0,
          {{PoseFromMatrix(*gt, 0.001), occ == occlusion.end() ? NAN : occ->second}}});
   }
-  set.notes.push_back(
-      "mian_rs1: T-rex is not a target (trex_small.ply is re-centred, so its GT "
-      "T-rex-rs1.xf does not apply)");
+  set.notes.push_back(absl::StrCat(set.name,
+                                   ": T-rex is not a target (trex_small.ply is re-centred, so its "
+                                   "GT T-rex-rs", number, ".xf does not apply)"));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<RealSet> LoadMianRs1(const fs::path& shared_data,
+                                    const fs::path& opencv_surface_data, bool decimated,
+                                    const std::string& only) {
+  RealSet set;
+  set.name = "mian_rs1";
+  fs::path scene_path = opencv_surface_data / "rs1_normals.ply";
+  if (decimated || !fs::exists(scene_path)) {
+    if (!decimated) set.notes.push_back(scene_path.string() + " missing: using the 12k decimation");
+    scene_path = shared_data / "3d" / "uwa_mian" / "scenes" / "rs1_normals2.ply";
+  }
+  if (absl::Status s = LoadMianScene(shared_data, scene_path, 1, only, set); !s.ok()) return s;
+  return set;
+}
+
+absl::StatusOr<RealSet> LoadMianRs22(const fs::path& shared_data,
+                                     const fs::path& opencv_surface_data) {
+  RealSet set;
+  set.name = "mian_rs22";
+  const fs::path scene_path = opencv_surface_data / "rs22_proc2.ply";
+  if (absl::Status s = LoadMianScene(shared_data, scene_path, 22, "", set); !s.ok()) return s;
   return set;
 }
 

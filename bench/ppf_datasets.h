@@ -74,6 +74,11 @@ absl::StatusOr<RealSet> LoadMianRs1(const std::filesystem::path& shared_data,
                                     const std::filesystem::path& opencv_surface_data,
                                     bool decimated, const std::string& only = "");
 
+// Mian scene 22 as opencv-doc ships it (`opencv_surface_data`/rs22_proc2.ply, full resolution, mm,
+// with normals), the same targets and conventions as LoadMianRs1 (GT <name>-rs22.xf).
+absl::StatusOr<RealSet> LoadMianRs22(const std::filesystem::path& shared_data,
+                                     const std::filesystem::path& opencv_surface_data);
+
 // The Stanford Retrieval scenes present in the data (each one complete model moved by its GT and
 // jittered; ConfigSceneN.ini names the model, SceneN-rs0.xf the pose, metres), each against its
 // model. Normals for models and scenes from their own faces, as no file carries any. No clutter,

@@ -347,6 +347,16 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
   } else {
     result.notes.push_back("mian_rs1 skipped: " + mian.status().ToString());
   }
+  if (!options.quick) {
+    if (absl::StatusOr<RealSet> rs22 =
+            LoadMianRs22(options.shared_data, options.opencv_surface_data);
+        rs22.ok()) {
+      for (const std::string& n : rs22->notes) result.notes.push_back(n);
+      AddSet(RunSet(RealBenchSet(*rs22), pipelines, &result, true, progress), &result);
+    } else {
+      result.notes.push_back("mian_rs22 skipped: " + rs22.status().ToString());
+    }
+  }
   if (absl::StatusOr<RealSet> stanford = LoadStanford(options.shared_data); stanford.ok()) {
     for (const std::string& n : stanford->notes) result.notes.push_back(n);
     if (options.quick) stanford->cases.resize(1);
