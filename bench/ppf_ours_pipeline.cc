@@ -13,6 +13,8 @@ static_assert(OursPpfOptions{}.sampling_distance == vision::PpfOptions{}.samplin
 static_assert(OursPpfOptions{}.scene_sampling_distance ==
               vision::PpfMatchOptions{}.scene_sampling_distance);
 static_assert(OursPpfOptions{}.reference_stride == vision::PpfMatchOptions{}.reference_stride);
+static_assert(OursPpfOptions{}.prescored_clusters ==
+              vision::PpfMatchOptions{}.prescored_clusters);
 static_assert(OursPpfOptions{}.remove_background_planes ==
               vision::PpfMatchOptions{}.remove_background_planes);
 
@@ -23,6 +25,7 @@ class OursPpfPipeline : public PpfPipeline {
     match_.scene_sampling_distance = o.scene_sampling_distance;
     match_.reference_stride = o.reference_stride;
     match_.remove_background_planes = o.remove_background_planes;
+    match_.prescored_clusters = o.prescored_clusters;
     match_.threads = 1;
   }
 

@@ -15,6 +15,7 @@ struct OursPpfOptions {
   double scene_sampling_distance = 0.05;  // PpfMatchOptions::scene_sampling_distance
   int reference_stride = 5;               // PpfMatchOptions::reference_stride (srp)
   bool remove_background_planes = true;   // PpfMatchOptions::remove_background_planes
+  int prescored_clusters = 128;           // PpfMatchOptions::prescored_clusters
 };
 
 // The defaults above must equal the library's (checked in the .cc). One thread.

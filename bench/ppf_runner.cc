@@ -204,7 +204,11 @@ Pipelines MainPipelines(const PpfBenchOptions& options, PpfBenchResult* result) 
   }
   // Only when asked for by name: PCL's PPFRegistration, a second peer (one pose per scene).
   if (Wanted(options, "pcl")) p.list.push_back(MakePclPpfPipeline("pcl"));
-  // Ablation, only when asked for by name: background planes kept as evidence.
+  // Ablations, only when asked for by name: clusters refined by votes alone, background planes
+  // kept as evidence.
+  if (Wanted(options, "ours-by-votes")) {
+    p.list.push_back(MakeOursPpfPipeline("ours-by-votes", {.prescored_clusters = 0}));
+  }
   if (Wanted(options, "ours-with-planes")) {
     p.list.push_back(
         MakeOursPpfPipeline("ours-with-planes", {.remove_background_planes = false}));

@@ -98,10 +98,12 @@ constexpr std::string_view kUsage =
     "  --quick             2 objects a synthetic set, 3 scenes each; Mian parasaurolophus on\n"
     "                      the 12k rs1; one Stanford scene\n"
     "  --tuning            the synthetic tuning seeds (0-24) instead of the test seeds (1000-)\n"
+    "  --absent-scenes N   scenes without the target per object (default 5, at most 30)\n"
     "  --sweep             also both pipelines over ddist x scene sampling (tuning scenes and\n"
     "                      the 12k rs1), recall vs ms, in the JSON under \"sweep\"\n"
     "  --pipeline NAME     run only this pipeline (repeatable; default both); also\n"
     "                      ours-with-planes: ours with background planes kept as evidence;\n"
+    "                      ours-by-votes: ours refining the most voted clusters, no rough fit;\n"
     "                      opencv-sample: the peer trained at 0.025 as its sample does;\n"
     "                      pcl: PCL's PPFRegistration as its ppf_object_recognition app\n"
     "                      runs it (one pose, not decisive)\n"
@@ -239,8 +241,10 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
       if (a == "--gt") options.gt = v;
       if (a == "--pipeline") {
         if (v != "ours" && v != "opencv" && v != "opencv-sample" && v != "ours-with-planes" &&
+            v != "ours-by-votes" &&
             v != "pcl") {
-          return Usage("--pipeline is ours, opencv, opencv-sample, ours-with-planes or pcl");
+          return Usage(
+              "--pipeline is ours, opencv, opencv-sample, ours-with-planes, ours-by-votes or pcl");
         }
         pipelines.emplace_back(v);
       }

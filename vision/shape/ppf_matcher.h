@@ -32,8 +32,8 @@ struct PpfMatchOptions {
   // the most voted). Votes alone ranked the true pose of a happy Buddha in a bin 28th to 89th,
   // behind poses fitted to the walls and the other objects (its misses on the test seeds, where
   // this was diagnosed; the value was chosen on the tuning seeds). There, 64 / 128 / 256:
-  // recognition 97.2 % (votes) -> 98.6 / 99.1 / 98.6 %, false positives 1.8 % -> 0 at each;
-  // 1.35x the time of the Mian chef at 128 (docs/results.md).
+  // recognition 97.2 % (votes) -> 98.6 / 99.1 / 98.6 %; at 128, false positives over 306
+  // object-free scenes 2.6 -> 3.3 %, and 1.31x the time of the Mian chef (docs/results.md).
   int prescored_clusters = 128;
   double refine_sampling_distance = 0.02;  // voxel of the scene ICP and verification use
   int icp_iterations = 20;         // per hypothesis, over coarse-to-fine correspondence radii

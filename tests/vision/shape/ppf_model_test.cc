@@ -52,7 +52,7 @@ TEST(PpfModelTest, LearnsAsymmetricObject) {
   EXPECT_GT(PpfModelMemoryBytes(model), model.entries.size() * sizeof(PpfEntry));
 }
 
-// A statue-like object: tall and slender about its vertical axis (at most 0.15 of its height from
+// A statue-like object: tall and slender about its vertical axis (under 0.2 of its height from
 // it), with an arm, a head off the axis and a base: no symmetry. Any object overlaps itself within
 // the tolerance under a small enough turn about such an axis; a candidate symmetry refined down to
 // one once passed, and its closure gave dozens of "symmetries".
