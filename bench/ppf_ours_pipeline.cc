@@ -1,6 +1,7 @@
 #include "bench/ppf_ours_pipeline.h"
 
 #include <optional>
+#include <vector>
 
 #include "vision/shape/ppf_matcher.h"
 #include "vision/shape/ppf_model.h"
@@ -27,6 +28,7 @@ class OursPpfPipeline : public PpfPipeline {
     match_.remove_background_planes = o.remove_background_planes;
     match_.prescored_clusters = o.prescored_clusters;
     match_.threads = 1;
+    whole_catalogue_ = o.whole_catalogue;
   }
 
   std::string_view name() const override { return name_; }
@@ -41,10 +43,37 @@ class OursPpfPipeline : public PpfPipeline {
     return absl::OkStatus();
   }
 
+  absl::Status LearnOthers(const std::vector<const vision::OrientedCloud*>& others) override {
+    others_.clear();
+    if (!whole_catalogue_) return absl::OkStatus();
+    for (const vision::OrientedCloud* cloud : others) {
+      absl::StatusOr<vision::PpfModel> m = vision::LearnPpfModel(*cloud, learn_);
+      if (!m.ok()) return m.status();
+      others_.push_back(*std::move(m));
+    }
+    return absl::OkStatus();
+  }
+
   absl::StatusOr<std::vector<Hypothesis>> Recognize(const vision::OrientedCloud& scene) override {
     if (!model_) return absl::FailedPreconditionError("no model learned");
     absl::StatusOr<vision::ShapeRecognition> r = vision::RecognizeShape(*model_, scene, match_);
     if (!r.ok()) return r.status();
+    // The service's decision across its catalogue (server/shape_family.cc).
+    std::vector<vision::ShapeRecognition> rivals;
+    rivals.reserve(others_.size());
+    for (const vision::PpfModel& other : others_) {
+      absl::StatusOr<vision::ShapeRecognition> o = vision::RecognizeShape(other, scene, match_);
+      if (!o.ok()) return o.status();
+      rivals.push_back(*std::move(o));
+    }
+    if (!rivals.empty()) {
+      std::vector<vision::ModelDetection> all;
+      for (vision::ShapeDetection& d : r->detections) all.push_back({&*model_, &d});
+      for (size_t k = 0; k < rivals.size(); ++k) {
+        for (vision::ShapeDetection& d : rivals[k].detections) all.push_back({&others_[k], &d});
+      }
+      vision::SuppressExplained(all);
+    }
     std::vector<Hypothesis> out;
     for (const vision::ShapeDetection& d : r->detections) {
       out.push_back({.pose = d.pose, .present = d.present, .score = d.score, .margin = d.margin});
@@ -60,7 +89,9 @@ class OursPpfPipeline : public PpfPipeline {
   std::string name_;
   vision::PpfOptions learn_;
   vision::PpfMatchOptions match_;
+  bool whole_catalogue_ = false;
   std::optional<vision::PpfModel> model_;
+  std::vector<vision::PpfModel> others_;  // whole_catalogue_ only
   int64_t bytes_ = 0;
 };
 

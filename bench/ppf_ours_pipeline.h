@@ -16,6 +16,9 @@ struct OursPpfOptions {
   int reference_stride = 5;               // PpfMatchOptions::reference_stride (srp)
   bool remove_background_planes = true;   // PpfMatchOptions::remove_background_planes
   int prescored_clusters = 128;           // PpfMatchOptions::prescored_clusters
+  // Search the set's other objects too and drop the target's detections they explain
+  // (vision::SuppressExplained), as the service's Recognize does over its whole catalogue.
+  bool whole_catalogue = false;
 };
 
 // The defaults above must equal the library's (checked in the .cc). One thread.

@@ -25,6 +25,12 @@ class PpfPipeline {
   // Learns `model` (object frame, metres, unit normals), replacing the previous one. The caller
   // times it.
   virtual absl::Status Learn(const vision::OrientedCloud& model) = 0;
+  // The set's other objects, given before each Learn (untimed). A pipeline that searches a whole
+  // catalogue, as the service's Recognize does, learns them too and weighs its target against
+  // them; the others ignore them.
+  virtual absl::Status LearnOthers(const std::vector<const vision::OrientedCloud*>& others) {
+    return absl::OkStatus();
+  }
   // `scene`: camera frame, metres; normals when the data has them, else empty (the pipeline
   // estimates them its own way).
   virtual absl::StatusOr<std::vector<Hypothesis>> Recognize(const vision::OrientedCloud& scene) = 0;

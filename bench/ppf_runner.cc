@@ -73,8 +73,18 @@ PpfSetResult RunSet(const BenchSet& set, Pipelines& pipelines, PpfBenchResult* r
       if (c.model == m) cases.push_back(&c);
     }
     if (cases.empty()) continue;
+    std::vector<const vision::OrientedCloud*> others;
+    for (int o = 0; o < static_cast<int>(set.models.size()); ++o) {
+      if (o != m) others.push_back(&set.models[o].cloud);
+    }
     std::vector<bool> learned;
     for (auto& p : pipelines.list) {
+      if (const absl::Status s = p->LearnOthers(others); !s.ok()) {
+        result->learn[std::string(p->name())].failures.push_back(
+            absl::StrCat(set.name, "/", model.name, " (the others): ", s.ToString()));
+        learned.push_back(false);
+        continue;
+      }
       const Clock::time_point t = Clock::now();
       const absl::Status s = p->Learn(model.cloud);
       const double seconds = Seconds(t);
@@ -204,10 +214,13 @@ Pipelines MainPipelines(const PpfBenchOptions& options, PpfBenchResult* result) 
   }
   // Only when asked for by name: PCL's PPFRegistration, a second peer (one pose per scene).
   if (Wanted(options, "pcl")) p.list.push_back(MakePclPpfPipeline("pcl"));
-  // Ablations, only when asked for by name: clusters refined by votes alone, background planes
-  // kept as evidence.
+  // Only when asked for by name: ablations (clusters refined by votes alone, background planes
+  // kept as evidence) and ours searching the set's whole catalogue in every scene.
   if (Wanted(options, "ours-by-votes")) {
     p.list.push_back(MakeOursPpfPipeline("ours-by-votes", {.prescored_clusters = 0}));
+  }
+  if (Wanted(options, "ours-catalogue")) {
+    p.list.push_back(MakeOursPpfPipeline("ours-catalogue", {.whole_catalogue = true}));
   }
   if (Wanted(options, "ours-with-planes")) {
     p.list.push_back(
@@ -311,14 +324,14 @@ absl::StatusOr<PpfBenchResult> RunPpfBench(const PpfBenchOptions& options, std::
       options.quick ? std::vector<int>{1, 2} : all_targets(primitives.size());
   // OpenCV's trainModel takes minutes per primitive (identical features of planar and
   // rotationally symmetric faces pile up in its hash-table chains), beyond a smoke test's
-  // minute: --quick runs the primitives with ours alone and says so.
+  // minute: --quick runs the primitives with ours (and its variants) alone and says so.
   Pipelines quick_primitives;
   if (options.quick) {
     for (auto& p : pipelines.list) {
-      if (p->name() == "ours") quick_primitives.list.push_back(std::move(p));
+      if (p->name().starts_with("ours")) quick_primitives.list.push_back(std::move(p));
     }
-    result.notes.push_back("--quick: opencv skips the primitives (its training takes minutes "
-                           "per primitive model)");
+    result.notes.push_back("--quick: the peers skip the primitives (OpenCV's training takes "
+                           "minutes per primitive model)");
   }
   AddSet(RunSet(SyntheticSet("primitives", &primitives, primitive_targets, seed_base, per_count,
                              absent, kPrimitivesNoise, 1),
@@ -440,13 +453,13 @@ void PrintPpfTable(const PpfBenchResult& r, std::ostream& out) {
   }
 
   out << "\nOverall\n" << absl::StrFormat("%-34s", "");
-  for (const std::string& p : r.pipelines) out << absl::StrFormat("%14s", p);
+  for (const std::string& p : r.pipelines) out << absl::StrFormat("%16s", p);
   out << "\n";
   auto row = [&](const std::string& label, auto value) {
     out << absl::StrFormat("%-34s", label);
     for (const std::string& p : r.pipelines) {
       const auto it = r.overall.find(p);
-      out << absl::StrFormat("%14s", it == r.overall.end() ? "-" : value(p, it->second));
+      out << absl::StrFormat("%16s", it == r.overall.end() ? "-" : value(p, it->second));
     }
     out << "\n";
   };

@@ -104,6 +104,9 @@ constexpr std::string_view kUsage =
     "  --pipeline NAME     run only this pipeline (repeatable; default both); also\n"
     "                      ours-with-planes: ours with background planes kept as evidence;\n"
     "                      ours-by-votes: ours refining the most voted clusters, no rough fit;\n"
+    "                      ours-catalogue: ours searching the set's whole catalogue in every\n"
+    "                      scene, as the service's Recognize does (the target's detections that\n"
+    "                      another object explains are dropped);\n"
     "                      opencv-sample: the peer trained at 0.025 as its sample does;\n"
     "                      pcl: PCL's PPFRegistration as its ppf_object_recognition app\n"
     "                      runs it (one pose, not decisive)\n"
@@ -241,10 +244,10 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
       if (a == "--gt") options.gt = v;
       if (a == "--pipeline") {
         if (v != "ours" && v != "opencv" && v != "opencv-sample" && v != "ours-with-planes" &&
-            v != "ours-by-votes" &&
-            v != "pcl") {
+            v != "ours-by-votes" && v != "ours-catalogue" && v != "pcl") {
           return Usage(
-              "--pipeline is ours, opencv, opencv-sample, ours-with-planes, ours-by-votes or pcl");
+              "--pipeline is ours, opencv, opencv-sample, ours-with-planes, ours-by-votes, "
+              "ours-catalogue or pcl");
         }
         pipelines.emplace_back(v);
       }
