@@ -11,41 +11,60 @@ namespace vision {
 CloudGrid::CloudGrid(const std::vector<Eigen::Vector3f>& points, float cell)
     : cell_(cell), inv_cell_(1.0f / cell) {
   if (points.empty()) return;
-  // Twice the worst-case number of cells keeps probe chains short.
-  const uint64_t capacity = std::bit_ceil(std::max<uint64_t>(16, 2 * points.size()));
-  table_.assign(capacity, Slot{});
-  mask_ = capacity - 1;
-  shift_ = 64 - std::countr_zero(capacity);
-  std::vector<uint32_t> slot_of(points.size());
-  std::vector<uint32_t> cell_slots;
+  // The table grows with the cells (at most an eighth full: short probes for the queries' many
+  // empty cells), not with the points. Sized for a cell per point, Mian rs1's 114k points in 3,500
+  // cells took a 4 MB table and 15 ms to build where freed memory goes back to the system.
+  std::vector<uint64_t> keys;          // per cell, in order of first appearance
+  std::vector<uint32_t> counts;        // points per cell
+  std::vector<uint32_t> cell_of(points.size());
+  Resize(16, keys);
   for (size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3f& p = points[i];
     const uint64_t key = Key(Coord(p.x()), Coord(p.y()), Coord(p.z()));
     uint64_t h = Hash(key) >> shift_;
     while (table_[h].key != key && table_[h].key != kEmpty) h = (h + 1) & mask_;
     if (table_[h].key == kEmpty) {
-      table_[h].key = key;
-      cell_slots.push_back(static_cast<uint32_t>(h));
+      table_[h] = {key, static_cast<uint32_t>(keys.size()), 0};  // begin holds the cell's number
+      keys.push_back(key);
+      counts.push_back(0);
+      if (8 * keys.size() > table_.size()) Resize(2 * table_.size(), keys);
+      cell_of[i] = static_cast<uint32_t>(keys.size() - 1);
+    } else {
+      cell_of[i] = table_[h].begin;
     }
-    ++table_[h].end;  // count for now
-    slot_of[i] = static_cast<uint32_t>(h);
+    ++counts[cell_of[i]];
   }
+  cells_.reserve(keys.size());
   uint32_t offset = 0;
-  cells_.reserve(cell_slots.size());
-  for (uint32_t h : cell_slots) {
-    const uint32_t count = table_[h].end;
-    table_[h].begin = offset;
-    table_[h].end = offset;  // advanced while filling
+  for (uint32_t count : counts) {
     cells_.emplace_back(offset, offset + count);
     offset += count;
   }
+  for (Slot& s : table_) {
+    if (s.key == kEmpty) continue;
+    const auto [begin, end] = cells_[s.begin];
+    s.begin = begin;
+    s.end = end;
+  }
   sorted_.resize(points.size());
   order_.resize(points.size());
+  std::vector<uint32_t> next(cells_.size());
+  for (size_t c = 0; c < cells_.size(); ++c) next[c] = cells_[c].first;
   for (size_t i = 0; i < points.size(); ++i) {
-    Slot& s = table_[slot_of[i]];
-    sorted_[s.end] = points[i];
-    order_[s.end] = static_cast<int>(i);
-    ++s.end;
+    const uint32_t at = next[cell_of[i]]++;
+    sorted_[at] = points[i];
+    order_[at] = static_cast<int>(i);
+  }
+}
+
+void CloudGrid::Resize(uint64_t capacity, const std::vector<uint64_t>& keys) {
+  table_.assign(capacity, Slot{});
+  mask_ = capacity - 1;
+  shift_ = 64 - std::countr_zero(capacity);
+  for (size_t c = 0; c < keys.size(); ++c) {
+    uint64_t h = Hash(keys[c]) >> shift_;
+    while (table_[h].key != kEmpty) h = (h + 1) & mask_;
+    table_[h] = {keys[c], static_cast<uint32_t>(c), 0};
   }
 }
 

@@ -342,11 +342,11 @@ double SupportedFacingFraction(const OrientedCloud& model_pts, const OrientedClo
     const Eigen::Vector3f n = r * model_pts.normals[i];
     if (n.dot(p) >= 0) continue;
     ++facing;
-    bool hit = false;
-    grid.ForEachWithin(p, radius, [&](int j, const Eigen::Vector3f&, float) {
-      hit = hit || scene.normals[j].dot(n) >= 0.5f;
-    });
-    if (hit) ++supported;
+    if (grid.AnyWithin(p, radius, [&](int j, const Eigen::Vector3f&, float) {
+          return scene.normals[j].dot(n) >= 0.5f;
+        })) {
+      ++supported;
+    }
   }
   return facing > 0 ? static_cast<double>(supported) / facing : 0;
 }

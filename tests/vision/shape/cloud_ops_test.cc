@@ -31,8 +31,20 @@ TEST(CloudGridTest, RadiusQueriesMatchBruteForce) {
       for (size_t i = 0; i < pts.size(); ++i) {
         if ((pts[i] - q).squaredNorm() <= radius * radius) want.push_back(static_cast<int>(i));
       }
+      const std::vector<int> visit_order = got;
       std::sort(got.begin(), got.end());
       ASSERT_EQ(got, want);
+      // AnyWithin visits in the same order and stops at the first point its predicate accepts.
+      int visited = 0;
+      const bool any_even = grid.AnyWithin(q, radius, [&](int i, const Eigen::Vector3f&, float) {
+        ++visited;
+        return i % 2 == 0;
+      });
+      const auto first_even = std::find_if(visit_order.begin(), visit_order.end(),
+                                           [](int i) { return i % 2 == 0; });
+      EXPECT_EQ(any_even, first_even != visit_order.end());
+      EXPECT_EQ(visited, std::min(first_even - visit_order.begin() + 1,
+                                  static_cast<std::ptrdiff_t>(visit_order.size())));
       const int nearest = grid.Nearest(q, radius);
       if (want.empty()) {
         EXPECT_EQ(nearest, -1);
