@@ -42,7 +42,7 @@ struct Hypothesis {
   RigidPose pose;
   double votes = 0;
   double rough_fit = 0;  // SupportedFacingFraction of the unrefined pose (prescored clusters only)
-  double score = 0, free_space_violation = 0, outline_continuation = 0;
+  double score = 0, free_space_violation = 0, outline_continuation = 0, close_occlusion = 0;
   int visible = 0, supported = 0;
   std::vector<int> support;  // fine-scene indices that support it, sorted
 };
@@ -414,7 +414,7 @@ struct VerifyContext {
   const RangeImage* scene_range;
   const RangeImage* object_range;  // of the fine scene: the measured surface without background
   float angular_cell;
-  float inlier, min_cos, free_space, self_tolerance, continuation;
+  float inlier, min_cos, free_space, self_tolerance, continuation, close_occlusion;
 };
 
 // The fraction of the outline of the posed model, seen from the sensor, across which the measured
@@ -510,7 +510,7 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
   h.visible = h.supported = 0;
   h.support.clear();
   std::vector<int> near;  // scene points within the inlier distance of a visible or edge-on point
-  int violations = 0;
+  int violations = 0, closely_hidden = 0;
   for (size_t i = 0; i < n; ++i) {
     if (!facing[i]) {
       // A face seen edge-on is part of the outline: the scan's points on it are the object's.
@@ -550,12 +550,16 @@ void Verify(const VerifyContext& ctx, Hypothesis& h) {
         }
       }
       if (std::isfinite(nearest) && nearest > range + ctx.free_space) ++violations;
+      // Hidden, by a surface just in front (PpfMatchOptions::close_occlusion_distance).
+      const float front = ctx.scene_range->RangeAt(x, y);
+      if (front < range - ctx.inlier && front > range - ctx.close_occlusion) ++closely_hidden;
     }
   }
   std::sort(h.support.begin(), h.support.end());
   h.support.erase(std::unique(h.support.begin(), h.support.end()), h.support.end());
   h.score = h.visible > 0 ? static_cast<double>(h.supported) / h.visible : 0;
   h.free_space_violation = h.visible > 0 ? static_cast<double>(violations) / h.visible : 0;
+  h.close_occlusion = h.visible > 0 ? static_cast<double>(closely_hidden) / h.visible : 0;
   std::sort(near.begin(), near.end());
   near.erase(std::unique(near.begin(), near.end()), near.end());
   h.outline_continuation = OutlineContinuation(ctx, posed, near);
@@ -587,7 +591,9 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
                   o.free_space_distance > 0 && o.continuation_distance > 0 &&
                   o.continuation_distance <= 0.5 && o.continuation_penalty >= 0 &&
                   std::isfinite(o.continuation_penalty) && o.free_space_penalty >= 0 &&
-                  std::isfinite(o.free_space_penalty) && o.max_instances >= 1 && o.threads >= 0 &&
+                  std::isfinite(o.free_space_penalty) && o.close_occlusion_distance > 0 &&
+                  o.close_occlusion_distance <= 0.5 && o.close_occlusion_penalty >= 0 &&
+                  std::isfinite(o.close_occlusion_penalty) && o.max_instances >= 1 && o.threads >= 0 &&
                   o.background_plane_extent > 0 && o.background_plane_fraction > 0 &&
                   o.background_plane_fraction <= 1 && o.background_plane_distance > 0 &&
                   std::isfinite(o.decision_threshold) && std::isfinite(o.max_free_space_violation);
@@ -853,7 +859,8 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
                            static_cast<float>(std::cos(options.inlier_angle_deg * M_PI / 180)),
                            static_cast<float>(options.free_space_distance * diameter),
                            inlier,
-                           static_cast<float>(options.continuation_distance * diameter)};
+                           static_cast<float>(options.continuation_distance * diameter),
+                           static_cast<float>(options.close_occlusion_distance * diameter)};
   for (Hypothesis& h : hyps) {
     if (Stopped(stop)) return Cancelled();
     Verify(vctx, h);
@@ -878,7 +885,8 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
   // --- decide and drop duplicates: the same centre, or sharing much of the scene support.
   auto margin = [&options](const Hypothesis& h) {
     return h.score - options.continuation_penalty * h.outline_continuation -
-           options.free_space_penalty * h.free_space_violation - options.decision_threshold;
+           options.free_space_penalty * h.free_space_violation -
+           options.close_occlusion_penalty * h.close_occlusion - options.decision_threshold;
   };
   std::vector<const Hypothesis*> kept;
   for (const Hypothesis& h : hyps) {
@@ -910,6 +918,7 @@ absl::StatusOr<ShapeRecognition> RecognizeInViewFrame(const PpfModel& model,
     d.instance = instance;
     d.votes = h.votes;
     d.free_space_violation = h.free_space_violation;
+    d.close_occlusion = h.close_occlusion;
     d.outline_continuation = h.outline_continuation;
     d.visible_points = h.visible;
     d.supported_points = h.supported;

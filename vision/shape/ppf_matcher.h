@@ -79,6 +79,16 @@ struct PpfMatchOptions {
   // second instance, or one in a scene without it) have up to 0.099. Penalties 5, 10 and 20 keep
   // every true detection and 6, 3 and 2 of the spurious ones; 10 (docs/results.md).
   double free_space_penalty = 10;
+  // And occlusion from close by: the margin also subtracts close_occlusion_penalty *
+  // close_occlusion, the fraction of the visible model points hidden by a measured surface less
+  // than close_occlusion_distance in front of them. A primitive fitted inside a larger object is
+  // hidden by that object's own surface hugging it; a real occluder stands off. On the bench's
+  // tuning seeds (306 object-free scenes among them) the 289 true detections have a close
+  // occlusion of at most 0.19 (the occluded Mian chefs 0.008-0.015), the 18 spurious ones
+  // 0.04-0.19; penalties 0.5 / 1 / 1.5 / 2 lose 0 / 0 / 1 / 3 true detections and keep 9 / 3 /
+  // 1 / 1 spurious ones (docs/results.md).
+  double close_occlusion_distance = 0.1;
+  double close_occlusion_penalty = 1;
   int threads = 1;  // reference points split over this many threads; 0 = hardware threads
 };
 
@@ -88,8 +98,9 @@ struct ShapeDetection {
                         // scene supports
   bool present = false;
   // score - continuation_penalty * outline_continuation - free_space_penalty *
-  // free_space_violation - decision_threshold: by how much the presence test is passed (>= 0) or
-  // failed. A present detection also meets the hard limits (free space, visible points).
+  // free_space_violation - close_occlusion_penalty * close_occlusion - decision_threshold: by how
+  // much the presence test is passed (>= 0) or failed. A present detection also meets the hard
+  // limits (free space, visible points).
   double margin = 0;
   int instance = 0;     // 0-based among present ones
   double votes = 0;     // the pose cluster's accumulated votes
@@ -100,6 +111,9 @@ struct ShapeDetection {
   // the scene's surface, background planes left out, lies at the model's depth: a real object's
   // outline is a depth edge, a fit onto part of a larger surface is not.
   double outline_continuation = 0;
+  // Fraction of visible model points behind a measured surface by less than
+  // close_occlusion_distance: hidden by a surface hugging the model.
+  double close_occlusion = 0;
   int visible_points = 0;
   int supported_points = 0;
   std::vector<Eigen::Vector3f> support;  // the scene points (refinement sample) that support it

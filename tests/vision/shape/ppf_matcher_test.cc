@@ -105,7 +105,8 @@ TEST_F(SyntheticTest, FindsTheObjectInClutter) {
   const PpfMatchOptions o;
   EXPECT_NEAR(d.margin,
               d.score - o.continuation_penalty * d.outline_continuation -
-                  o.free_space_penalty * d.free_space_violation - o.decision_threshold,
+                  o.free_space_penalty * d.free_space_violation -
+                  o.close_occlusion_penalty * d.close_occlusion - o.decision_threshold,
               1e-12);
   EXPECT_GT(d.margin, 0);
 }
@@ -241,6 +242,14 @@ TEST_F(SyntheticTest, StopCancelsAndBadInputIsInvalid) {
   PpfMatchOptions negative_free_space;
   negative_free_space.free_space_penalty = -1;
   EXPECT_EQ(RecognizeShape(*model_, scene, negative_free_space).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  PpfMatchOptions negative_close_occlusion;
+  negative_close_occlusion.close_occlusion_penalty = -1;
+  EXPECT_EQ(RecognizeShape(*model_, scene, negative_close_occlusion).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  PpfMatchOptions zero_close_distance;
+  zero_close_distance.close_occlusion_distance = 0;
+  EXPECT_EQ(RecognizeShape(*model_, scene, zero_close_distance).status().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(RecognizeShape(PpfModel{}, scene).status().code(),
             absl::StatusCode::kInvalidArgument);
