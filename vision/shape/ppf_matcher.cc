@@ -593,7 +593,8 @@ absl::Status ValidateMatchOptions(const PpfMatchOptions& o) {
                   std::isfinite(o.continuation_penalty) && o.free_space_penalty >= 0 &&
                   std::isfinite(o.free_space_penalty) && o.close_occlusion_distance > 0 &&
                   o.close_occlusion_distance <= 0.5 && o.close_occlusion_penalty >= 0 &&
-                  std::isfinite(o.close_occlusion_penalty) && o.max_instances >= 1 && o.threads >= 0 &&
+                  std::isfinite(o.close_occlusion_penalty) && o.max_instances >= 1 &&
+                  o.threads >= 0 &&
                   o.background_plane_extent > 0 && o.background_plane_fraction > 0 &&
                   o.background_plane_fraction <= 1 && o.background_plane_distance > 0 &&
                   std::isfinite(o.decision_threshold) && std::isfinite(o.max_free_space_violation);
