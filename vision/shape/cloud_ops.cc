@@ -15,7 +15,7 @@ CloudGrid::CloudGrid(const std::vector<Eigen::Vector3f>& points, float cell)
   // empty cells), not with the points. Sized for a cell per point, Mian rs1's 114k points in 3,500
   // cells took a 4 MB table and 15 ms to build where freed memory goes back to the system.
   std::vector<uint64_t> keys;          // per cell, in order of first appearance
-  std::vector<uint32_t> counts;        // points per cell
+  std::vector<uint32_t> counts;        // points per cell, then where the next one goes
   std::vector<uint32_t> cell_of(points.size());
   Resize(16, keys);
   for (size_t i = 0; i < points.size(); ++i) {
@@ -48,10 +48,9 @@ CloudGrid::CloudGrid(const std::vector<Eigen::Vector3f>& points, float cell)
   }
   sorted_.resize(points.size());
   order_.resize(points.size());
-  std::vector<uint32_t> next(cells_.size());
-  for (size_t c = 0; c < cells_.size(); ++c) next[c] = cells_[c].first;
+  for (size_t c = 0; c < cells_.size(); ++c) counts[c] = cells_[c].first;  // now fill cursors
   for (size_t i = 0; i < points.size(); ++i) {
-    const uint32_t at = next[cell_of[i]]++;
+    const uint32_t at = counts[cell_of[i]]++;
     sorted_[at] = points[i];
     order_[at] = static_cast<int>(i);
   }

@@ -29,17 +29,34 @@ class CloudGrid {
   // be <= cell() (only the cells overlapping the query box are visited: 8 when radius <= cell/2).
   template <typename Fn>
   void ForEachWithin(const Eigen::Vector3f& q, float radius, Fn&& fn) const {
-    VisitWithin(q, radius, [&](int index, const Eigen::Vector3f& p, float d2) {
+    AnyWithin(q, radius, [&](int index, const Eigen::Vector3f& p, float d2) {
       fn(index, p, d2);
       return false;
     });
   }
 
   // Whether pred(index, point, squared_distance) holds for a point within `radius` (<= cell())
-  // of `q`; stops at the first that does.
+  // of `q`, visiting in ForEachWithin's order; stops at the first that does.
   template <typename Pred>
   bool AnyWithin(const Eigen::Vector3f& q, float radius, Pred&& pred) const {
-    return VisitWithin(q, radius, pred);
+    if (table_.empty()) return false;
+    const float r2 = radius * radius;
+    const int x0 = Coord(q.x() - radius), x1 = Coord(q.x() + radius);
+    const int y0 = Coord(q.y() - radius), y1 = Coord(q.y() + radius);
+    const int z0 = Coord(q.z() - radius), z1 = Coord(q.z() + radius);
+    for (int x = x0; x <= x1; ++x) {
+      for (int y = y0; y <= y1; ++y) {
+        for (int z = z0; z <= z1; ++z) {
+          const Slot* slot = Find(Key(x, y, z));
+          if (slot == nullptr) continue;
+          for (uint32_t i = slot->begin; i < slot->end; ++i) {
+            const float d2 = (sorted_[i] - q).squaredNorm();
+            if (d2 <= r2 && pred(order_[i], sorted_[i], d2)) return true;
+          }
+        }
+      }
+    }
+    return false;
   }
 
   // Index of the nearest point within `radius` (<= cell()), or -1.
@@ -57,29 +74,6 @@ class CloudGrid {
   };
   static constexpr uint64_t kEmpty = ~uint64_t{0};
 
-  // Calls visit(index, point, squared_distance) for the points within `radius` of `q` until it
-  // returns true; whether it did.
-  template <typename Visit>
-  bool VisitWithin(const Eigen::Vector3f& q, float radius, Visit&& visit) const {
-    if (table_.empty()) return false;
-    const float r2 = radius * radius;
-    const int x0 = Coord(q.x() - radius), x1 = Coord(q.x() + radius);
-    const int y0 = Coord(q.y() - radius), y1 = Coord(q.y() + radius);
-    const int z0 = Coord(q.z() - radius), z1 = Coord(q.z() + radius);
-    for (int x = x0; x <= x1; ++x) {
-      for (int y = y0; y <= y1; ++y) {
-        for (int z = z0; z <= z1; ++z) {
-          const Slot* slot = Find(Key(x, y, z));
-          if (slot == nullptr) continue;
-          for (uint32_t i = slot->begin; i < slot->end; ++i) {
-            const float d2 = (sorted_[i] - q).squaredNorm();
-            if (d2 <= r2 && visit(order_[i], sorted_[i], d2)) return true;
-          }
-        }
-      }
-    }
-    return false;
-  }
 
   int Coord(float v) const {
     // Clamped so that absurd coordinates alias cells (distances are still checked) instead of
