@@ -120,7 +120,7 @@ CaseScore ScoreCase(const EvalCase& c, const std::vector<Hypothesis>& hypotheses
       NearestInstance(c, h.pose, &e);
       on_instance = IsCorrect(e, c.diameter);
     }
-    s.decisions.push_back({h.margin, !decisive || h.present, on_instance});
+    s.decisions.push_back({h.margin, !decisive || h.present, on_instance, h.close_occlusion});
   }
   if (c.truth.empty()) {
     s.false_positive = !reported.empty();

@@ -84,6 +84,7 @@ struct Hypothesis {
   bool present = true;
   double score = NAN;
   double margin = NAN;  // a decisive pipeline's ShapeDetection::margin
+  double close_occlusion = NAN;  // ours: ShapeDetection::close_occlusion
 };
 
 struct CaseScore {
@@ -107,6 +108,7 @@ struct CaseScore {
     double margin = NAN;
     bool present = false;
     bool on_instance = false;
+    double close_occlusion = NAN;  // ours only: what the margin's close-occlusion term weighs
   };
   std::vector<Decision> decisions;
 };

@@ -16,6 +16,8 @@ static_assert(OursPpfOptions{}.scene_sampling_distance ==
 static_assert(OursPpfOptions{}.reference_stride == vision::PpfMatchOptions{}.reference_stride);
 static_assert(OursPpfOptions{}.prescored_clusters ==
               vision::PpfMatchOptions{}.prescored_clusters);
+static_assert(OursPpfOptions{}.close_occlusion_penalty ==
+              vision::PpfMatchOptions{}.close_occlusion_penalty);
 static_assert(OursPpfOptions{}.remove_background_planes ==
               vision::PpfMatchOptions{}.remove_background_planes);
 
@@ -27,6 +29,7 @@ class OursPpfPipeline : public PpfPipeline {
     match_.reference_stride = o.reference_stride;
     match_.remove_background_planes = o.remove_background_planes;
     match_.prescored_clusters = o.prescored_clusters;
+    match_.close_occlusion_penalty = o.close_occlusion_penalty;
     match_.threads = 1;
     whole_catalogue_ = o.whole_catalogue;
   }
@@ -76,7 +79,11 @@ class OursPpfPipeline : public PpfPipeline {
     }
     std::vector<Hypothesis> out;
     for (const vision::ShapeDetection& d : r->detections) {
-      out.push_back({.pose = d.pose, .present = d.present, .score = d.score, .margin = d.margin});
+      out.push_back({.pose = d.pose,
+                     .present = d.present,
+                     .score = d.score,
+                     .margin = d.margin,
+                     .close_occlusion = d.close_occlusion});
     }
     return out;
   }

@@ -16,6 +16,7 @@ struct OursPpfOptions {
   int reference_stride = 5;               // PpfMatchOptions::reference_stride (srp)
   bool remove_background_planes = true;   // PpfMatchOptions::remove_background_planes
   int prescored_clusters = 128;           // PpfMatchOptions::prescored_clusters
+  double close_occlusion_penalty = 1;     // PpfMatchOptions::close_occlusion_penalty
   // Search the set's other objects too and drop the target's detections they explain
   // (vision::SuppressExplained), as the service's Recognize does over its whole catalogue.
   bool whole_catalogue = false;

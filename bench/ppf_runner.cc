@@ -214,13 +214,18 @@ Pipelines MainPipelines(const PpfBenchOptions& options, PpfBenchResult* result) 
   }
   // Only when asked for by name: PCL's PPFRegistration, a second peer (one pose per scene).
   if (Wanted(options, "pcl")) p.list.push_back(MakePclPpfPipeline("pcl"));
-  // Only when asked for by name: ablations (clusters refined by votes alone, background planes
-  // kept as evidence) and ours searching the set's whole catalogue in every scene.
+  // Only when asked for by name: ablations (clusters refined by votes alone, no close-occlusion
+  // term, background planes kept as evidence) and ours searching the set's whole catalogue in
+  // every scene.
   if (Wanted(options, "ours-by-votes")) {
     p.list.push_back(MakeOursPpfPipeline("ours-by-votes", {.prescored_clusters = 0}));
   }
   if (Wanted(options, "ours-catalogue")) {
     p.list.push_back(MakeOursPpfPipeline("ours-catalogue", {.whole_catalogue = true}));
+  }
+  if (Wanted(options, "ours-without-close-occlusion")) {
+    p.list.push_back(
+        MakeOursPpfPipeline("ours-without-close-occlusion", {.close_occlusion_penalty = 0}));
   }
   if (Wanted(options, "ours-with-planes")) {
     p.list.push_back(
@@ -601,6 +606,7 @@ std::string PpfJson(const PpfBenchResult& r, const std::string& command, bool qu
             .NumberField("margin", d.margin)
             .BoolField("present", d.present)
             .BoolField("on_instance", d.on_instance)
+            .NumberField("close_occlusion", d.close_occlusion)
             .EndObject();
       }
       j.EndArray().EndObject();

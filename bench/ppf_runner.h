@@ -11,12 +11,18 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "bench/ppf_eval.h"
 
 namespace bench {
+
+// What --pipeline may name (MainPipelines builds each).
+inline constexpr std::string_view kPpfPipelineNames[] = {
+    "ours",           "opencv",        "opencv-sample", "pcl",
+    "ours-by-votes",  "ours-catalogue", "ours-with-planes", "ours-without-close-occlusion"};
 
 struct PpfBenchOptions {
   std::filesystem::path shared_data;          // holds 3d/

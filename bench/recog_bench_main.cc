@@ -2,6 +2,7 @@
 #include <malloc.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstdlib>
 #include <filesystem>
@@ -104,6 +105,8 @@ constexpr std::string_view kUsage =
     "  --pipeline NAME     run only this pipeline (repeatable; default both); also\n"
     "                      ours-with-planes: ours with background planes kept as evidence;\n"
     "                      ours-by-votes: ours refining the most voted clusters, no rough fit;\n"
+    "                      ours-without-close-occlusion: ours without the close-occlusion\n"
+    "                      term of the presence margin;\n"
     "                      ours-catalogue: ours searching the set's whole catalogue in every\n"
     "                      scene, as the service's Recognize does (the target's detections that\n"
     "                      another object explains are dropped);\n"
@@ -243,11 +246,13 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
       if (a == "--scene") options.scene = v;
       if (a == "--gt") options.gt = v;
       if (a == "--pipeline") {
-        if (v != "ours" && v != "opencv" && v != "opencv-sample" && v != "ours-with-planes" &&
-            v != "ours-by-votes" && v != "ours-catalogue" && v != "pcl") {
-          return Usage(
-              "--pipeline is ours, opencv, opencv-sample, ours-with-planes, ours-by-votes, "
-              "ours-catalogue or pcl");
+        if (std::find(std::begin(bench::kPpfPipelineNames), std::end(bench::kPpfPipelineNames),
+                      v) == std::end(bench::kPpfPipelineNames)) {
+          std::string names;
+          for (std::string_view n : bench::kPpfPipelineNames) {
+            names += (names.empty() ? "" : ", ") + std::string(n);
+          }
+          return Usage("--pipeline is one of " + names);
         }
         pipelines.emplace_back(v);
       }

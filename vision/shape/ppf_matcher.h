@@ -83,8 +83,8 @@ struct PpfMatchOptions {
   // close_occlusion, the fraction of the visible model points hidden by a measured surface less
   // than close_occlusion_distance in front of them. A primitive fitted inside a larger object is
   // hidden by that object's own surface hugging it; a real occluder stands off. On the bench's
-  // tuning seeds (306 object-free scenes among them) the 289 true detections have a close
-  // occlusion of at most 0.19 (the occluded Mian chefs 0.008-0.015), the 18 spurious ones
+  // tuning seeds (306 object-free scenes among them) the 302 true detections have a close
+  // occlusion of at most 0.19 (the occluded Mian chefs 0.008-0.014), the 18 spurious ones
   // 0.04-0.19; penalties 0.5 / 1 / 1.5 / 2 lose 0 / 0 / 1 / 3 true detections and keep 9 / 3 /
   // 1 / 1 spurious ones (docs/results.md).
   double close_occlusion_distance = 0.1;
