@@ -450,8 +450,19 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
         .IntField("flood_answers", stream->flood_answers)
         .NumberField("rss_growth_first_flood_mb", stream->rss_growth_first_flood_mb)
         .IntField("tracked_fraction_pct", stream->tracked_fraction_pct)
-        .NumberField("rss_growth_mb", stream->rss_growth_mb)
-        .EndObject();
+        .NumberField("rss_growth_mb", stream->rss_growth_mb);
+    for (const bool background : {false, true}) {
+      const LossFigures& f = background ? stream->losses_background : stream->losses_inline;
+      json.BeginObject(background ? "losses_background_detection" : "losses_inline_detection");
+      latency("", "", f.latency);
+      latency("server_", "", f.server_latency);
+      json.IntField("answers", f.answers)
+          .IntField("tracked_while_hidden", f.tracked_while_hidden)
+          .NumberField("recovery_frames_mean", f.recovery_frames_mean)
+          .IntField("recovery_frames_max", f.recovery_frames_max)
+          .EndObject();
+    }
+    json.EndObject();
   }
   json.BeginArray("sequences");
   for (const TrackSequenceResult& s : result.sequences) {
@@ -506,18 +517,33 @@ struct StreamRun {
   double seconds = 0;
   std::vector<double> latencies_ms;
   std::vector<double> server_latencies_ms;
+  std::vector<int> tracked_frames;  // sent frame indices answered TRACKING, ascending
 };
 
-// One stream of `frames` frames, sent at `fps` (0: as fast as the stream accepts them), the first
-// `delay` after the call.
+// How RunOneStream sends.
+struct StreamPlan {
+  int frames = 0;
+  double fps = 0;  // 0: as fast as the stream accepts them
+  std::chrono::microseconds delay{};  // of the first frame after the call
+  // When set, it replaces kLossFrames of every kLossPeriod frames (LossFigures).
+  const cv::Mat* occluder = nullptr;
+  bool background_detection = false;
+};
+
+bool Hidden(const StreamPlan& plan, int k) {
+  return plan.occluder != nullptr && k % kLossPeriod >= kLossPeriod - kLossFrames;
+}
+
+// One stream sent as `plan` says.
 StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence& s,
-                       const std::string& object_id, int frames, double fps,
-                       std::chrono::microseconds delay = {}) {
+                       const std::string& object_id, const StreamPlan& plan) {
+  const int frames = plan.frames;
+  const double fps = plan.fps;
   namespace rv1 = recognition::v1;
   grpc::ClientContext context;
   auto stream = stub.TrackStream(&context);
   std::vector<std::atomic<int64_t>> sent(static_cast<size_t>(frames) + 1);
-  const Clock::time_point start = Clock::now() + delay;
+  const Clock::time_point start = Clock::now() + plan.delay;
   const auto now_us = [&] {
     return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - start).count();
   };
@@ -537,11 +563,14 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
         intrinsics.set_cx(s.camera->cx());
         intrinsics.set_cy(s.camera->cy());
         PoseProto(s.gt[0], *request.mutable_initial_pose());
+        request.set_background_detection(plan.background_detection);
       }
       // Forwards then backwards: 0 1 .. n-1 n-2 .. 1 0 1 ..
       const int period = std::max(1, 2 * n - 2);
       const int phase = k % period;
-      const cv::Mat& frame = s.frames[static_cast<size_t>(phase < n ? phase : period - phase)];
+      const cv::Mat& frame = Hidden(plan, k)
+                                 ? *plan.occluder
+                                 : s.frames[static_cast<size_t>(phase < n ? phase : period - phase)];
       rv1::RawImage& raw = *request.mutable_frame()->mutable_raw();
       raw.set_format(rv1::PIXEL_FORMAT_GRAY8);
       raw.set_width(static_cast<uint32_t>(frame.cols));
@@ -559,7 +588,10 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
   while (stream->Read(&response)) {
     last = now_us();
     ++run.answers;
-    if (response.state() == rv1::TRACK_STATE_TRACKING) ++run.tracked;
+    if (response.state() == rv1::TRACK_STATE_TRACKING) {
+      ++run.tracked;
+      run.tracked_frames.push_back(static_cast<int>(response.frame_id()) - 1);
+    }
     run.dropped = response.dropped_frames();
     if (response.frame_id() <= static_cast<uint64_t>(frames)) {
       run.latencies_ms.push_back((last - sent[response.frame_id()]) / 1000.0);
@@ -570,6 +602,35 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
   (void)stream->Finish();
   run.seconds = last / 1e6;
   return run;
+}
+
+// The figures of a stream sent with an occluder.
+LossFigures Losses(const StreamPlan& plan, const StreamRun& run) {
+  LossFigures f;
+  f.latency = Percentiles(run.latencies_ms);
+  f.server_latency = Percentiles(run.server_latencies_ms);
+  f.answers = run.answers;
+  for (int k : run.tracked_frames) f.tracked_while_hidden += Hidden(plan, k);
+  double sum = 0;
+  int gaps = 0;
+  // Reappearances followed by a whole visible stretch.
+  for (int back = kLossPeriod; back + kLossPeriod - kLossFrames <= plan.frames;
+       back += kLossPeriod) {
+    const auto first = std::lower_bound(run.tracked_frames.begin(), run.tracked_frames.end(), back);
+    const bool recovered = first != run.tracked_frames.end() && !Hidden(plan, *first) &&
+                           *first < back + kLossPeriod;
+    const int frames = recovered ? *first - back : -1;
+    if (frames < 0) {
+      f.recovery_frames_max = -1;
+      f.recovery_frames_mean = -1;
+      return f;
+    }
+    f.recovery_frames_max = std::max(f.recovery_frames_max, frames);
+    sum += frames;
+    ++gaps;
+  }
+  f.recovery_frames_mean = gaps > 0 ? sum / gaps : -1;
+  return f;
 }
 
 }  // namespace
@@ -634,10 +695,10 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   figures.frames_per_stream = frames_per_stream;
   const std::string& id = learned.object().id();
   // Warm-up: the first stream pays for loading the model into the cache.
-  (void)RunOneStream(*stub, *s, id, 20, 0);
+  (void)RunOneStream(*stub, *s, id, {.frames = 20});
   // Throughput and latency: frames at kPacedFps, a camera faster than the 100 fps asked for, so
   // every processed frame is the next in the sequence and the motion between them stays real.
-  const StreamRun one = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps);
+  const StreamRun one = RunOneStream(*stub, *s, id, {.frames = frames_per_stream, .fps = kPacedFps});
   figures.fps_one_stream = one.seconds > 0 ? one.answers / one.seconds : 0;
   figures.latency = Percentiles(one.latencies_ms);
   figures.server_latency = Percentiles(one.server_latencies_ms);
@@ -653,7 +714,9 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
     std::vector<std::thread> threads;
     for (int i = 0; i < 4; ++i) {
       threads.emplace_back([&, i] {
-        four[i] = RunOneStream(*stub, *s, id, frames_per_stream, kPacedFps / 4, stagger * i);
+        four[i] = RunOneStream(
+            *stub, *s, id,
+            {.frames = frames_per_stream, .fps = kPacedFps / 4, .delay = stagger * i});
       });
     }
     for (std::thread& t : threads) t.join();
@@ -679,13 +742,27 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   // Overload: frames flooded as fast as the stream takes them. Two floods, the second twice as
   // long: memory that stays flat grows by no more the second time than the first.
   const double rss_before = ResidentMb();
-  const StreamRun flood = RunOneStream(*stub, *s, id, frames_per_stream, 0);
+  const StreamRun flood = RunOneStream(*stub, *s, id, {.frames = frames_per_stream});
   const double rss_after_first = ResidentMb();
-  const StreamRun longer = RunOneStream(*stub, *s, id, 2 * frames_per_stream, 0);
+  const StreamRun longer = RunOneStream(*stub, *s, id, {.frames = 2 * frames_per_stream});
   figures.dropped_frames = flood.dropped + longer.dropped;
   figures.flood_answers = flood.answers + longer.answers;
   figures.rss_growth_mb = ResidentMb() - rss_after_first;
   figures.rss_growth_first_flood_mb = rss_after_first - rss_before;
+  // Losses: a busy texture (seeded noise, lightly blurred: something close to the lens) fills the
+  // frame now and then, so each detection while it is there costs a full search.
+  cv::Mat occluder(s->frames.front().size(), CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(occluder, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(occluder, occluder, cv::Size(5, 5), 1.5);
+  for (const bool background : {false, true}) {
+    const StreamPlan plan{.frames = frames_per_stream,
+                          .fps = kPacedFps,
+                          .occluder = &occluder,
+                          .background_detection = background};
+    (background ? figures.losses_background : figures.losses_inline) =
+        Losses(plan, RunOneStream(*stub, *s, id, plan));
+  }
   progress << absl::StrFormat(
       "stream, frames sent at %.0f fps: 1 stream %.0f fps (p50 %.2f ms, p99 %.2f ms, %d %% "
       "tracking); 4 streams at %.0f fps each: %.0f fps each (p50 %.2f ms, p99 %.2f ms; "
@@ -702,6 +779,15 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       figures.server_latency_4_staggered.p50, figures.server_latency_4_staggered.p99,
       figures.flood_answers,
       figures.dropped_frames, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
+  for (const bool background : {false, true}) {
+    const LossFigures& f = background ? figures.losses_background : figures.losses_inline;
+    progress << absl::StrFormat(
+        "losses, detections %s: p50 %.2f ms, p99 %.2f ms (server %.2f / %.2f ms), %d answers, "
+        "back %.1f frames after reappearing (max %d), %d hidden frames reported tracking\n",
+        background ? "beside the tracking" : "in the frame's turn", f.latency.p50,
+        f.latency.p99, f.server_latency.p50, f.server_latency.p99, f.answers,
+        f.recovery_frames_mean, f.recovery_frames_max, f.tracked_while_hidden);
+  }
   (*server)->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
   std::error_code ignored;
   std::filesystem::remove_all(dir, ignored);

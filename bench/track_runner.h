@@ -69,9 +69,25 @@ absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
 // face learned with its CAD model, its frames (raw GRAY8, played forwards then backwards so the
 // motion stays continuous) from the frame-1 ground truth. Throughput and latency with frames paced
 // at 240 fps (one stream) and 60 fps each (4 streams, in step and staggered); overload with frames
-// flooded.
+// flooded; losses (the object hidden now and then), with detections in the frames' turn and beside
+// them.
 struct LatencyMs {
   double p50 = 0, p99 = 0;
+};
+
+// One stream at 240 fps in which a textured occluder fills the frame for kLossFrames of every
+// kLossPeriod frames (0.1 s of every 0.5 s): the tracker loses the box there and a detection must
+// find it again.
+inline constexpr int kLossPeriod = 120;
+inline constexpr int kLossFrames = 24;
+struct LossFigures {
+  LatencyMs latency, server_latency;  // over every answer, as in StreamFigures
+  int answers = 0;
+  int tracked_while_hidden = 0;  // answers to hidden frames in state TRACKING (must be 0)
+  // Per reappearance: sent frames from the first visible one to the first answered TRACKING
+  // (-1 when one never recovered); their mean and max.
+  double recovery_frames_mean = -1;
+  int recovery_frames_max = -1;
 };
 
 struct StreamFigures {
@@ -93,6 +109,9 @@ struct StreamFigures {
   uint64_t dropped_frames = 0;
   double rss_growth_first_flood_mb = 0;
   double rss_growth_mb = 0;
+  // Losses, each detection in its frame's turn (the default) and beside the tracking
+  // (TrackRequest.background_detection).
+  LossFigures losses_inline, losses_background;
 };
 
 absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,

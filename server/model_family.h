@@ -6,6 +6,7 @@
 #define RECOGNITION_SERVER_MODEL_FAMILY_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string_view>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "recognition/v1/recognition.pb.h"
+#include "server/admission_gate.h"
 #include "server/model_cache.h"
 #include "store/model_store.h"
 #include "vision/stop.h"
@@ -34,6 +36,12 @@ struct FamilyCall {
   const InputLimits& limits;
   const vision::StopRequested& stop;  // the call's deadline and cancellation
 };
+
+// Lets a stream's work beside its frames (a background detection) through the admission gate the
+// frames pass, until the stream's deadline: a ticket, or the gate's refusal. Valid while the
+// stream lasts.
+using AdmitStreamWork =
+    std::function<absl::StatusOr<AdmissionGate::Ticket>(const vision::StopRequested& stop)>;
 
 // One object followed through one TrackStream. Not thread-safe: one per stream.
 class FrameTracker {
@@ -91,10 +99,11 @@ class ModelFamily {
 
   // A tracker of `entry`'s object for the stream `first` opens (its intrinsics, initial pose and
   // options; its frame, if any, is not processed here). INVALID_ARGUMENT for bad options,
-  // FAILED_PRECONDITION when the object cannot be tracked (e.g. it has no CAD model).
+  // FAILED_PRECONDITION when the object cannot be tracked (e.g. it has no CAD model). Work the
+  // tracker does beside the frames passes `admit`.
   virtual absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
       const FamilyCall& call, const store::CatalogueEntry& entry,
-      const recognition::v1::TrackRequest& first) const = 0;
+      const recognition::v1::TrackRequest& first, AdmitStreamWork admit) const = 0;
 };
 
 // Names `entry` (id, name, version) in `detection`.

@@ -341,13 +341,14 @@ class PlanarFamily final : public ModelFamily {
   }
 
   absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
-      const FamilyCall& call, const store::CatalogueEntry& entry,
-      const rv1::TrackRequest& first) const override {
+      const FamilyCall& call, const store::CatalogueEntry& entry, const rv1::TrackRequest& first,
+      AdmitStreamWork admit) const override {
     absl::StatusOr<std::shared_ptr<const vision::PlanarCatalogue>> catalogue =
         Catalogue(call, {entry}, vision::PlanarOptions{}.descriptor);
     if (!catalogue.ok()) return catalogue.status();
     if ((*catalogue)->entries().empty()) return absl::NotFoundError("deleted meanwhile");
-    return MakePlanarFrameTracker(*std::move(catalogue), first, call.limits.max_image_pixels);
+    return MakePlanarFrameTracker(*std::move(catalogue), first, call.limits.max_image_pixels,
+                                  std::move(admit));
   }
 };
 

@@ -36,14 +36,16 @@ class PlanarFrameTracker final : public FrameTracker {
   PlanarFrameTracker(std::shared_ptr<const vision::PlanarCatalogue> catalogue,
                      vision::PlanarObjectFrame object_frame, vision::CadModel cad,
                      rv1::CameraIntrinsics intrinsics, std::optional<vision::SE3> initial,
-                     vision::TrackSessionOptions options, int64_t max_image_pixels)
+                     vision::TrackSessionOptions options, int64_t max_image_pixels,
+                     AdmitStreamWork admit)
       : catalogue_(std::move(catalogue)),
         object_frame_(std::move(object_frame)),
         cad_(std::move(cad)),
         intrinsics_(std::move(intrinsics)),
         initial_(initial),
         options_(options),
-        max_image_pixels_(max_image_pixels) {}
+        max_image_pixels_(max_image_pixels),
+        admit_(std::move(admit)) {}
 
   absl::Status Track(const rv1::Image& frame, const vision::StopRequested& stop,
                      rv1::TrackResponse& response) override {
@@ -82,9 +84,20 @@ class PlanarFrameTracker final : public FrameTracker {
         CameraFromProto(intrinsics_, "intrinsics", width, height);
     if (!camera.ok()) return camera.status();
     vision::PoseDetector detect = [catalogue = catalogue_, object_frame = object_frame_,
-                                   camera = *camera](const cv::Mat& gray,
-                                                     const vision::StopRequested& stop)
+                                   camera = *camera,
+                                   admit = options_.background_detection ? admit_ : nullptr](
+                                      const cv::Mat& gray, const vision::StopRequested& stop)
         -> absl::StatusOr<std::optional<vision::SE3>> {
+      // In the frame's turn the frame's ticket covers the detection; beside it, it takes its own.
+      std::optional<AdmissionGate::Ticket> ticket;
+      if (admit) {
+        absl::StatusOr<AdmissionGate::Ticket> admitted = admit(stop);
+        if (!admitted.ok()) {
+          if (absl::IsCancelled(admitted.status())) return admitted.status();
+          return std::nullopt;  // a busy server: tried again on a later frame
+        }
+        ticket.emplace(*std::move(admitted));
+      }
       absl::StatusOr<std::optional<vision::PlanarPose>> found =
           vision::FindPlanarPose(*catalogue, 0, object_frame, camera, gray, stop);
       if (!found.ok()) return found.status();
@@ -104,6 +117,7 @@ class PlanarFrameTracker final : public FrameTracker {
   const std::optional<vision::SE3> initial_;
   const vision::TrackSessionOptions options_;
   const int64_t max_image_pixels_;
+  const AdmitStreamWork admit_;
   std::optional<vision::TrackSession> session_;
   int width_ = 0, height_ = 0;
 };
@@ -122,7 +136,7 @@ absl::StatusOr<std::optional<vision::CadModel>> StoredCadModel(const vision::Pla
 
 absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
     std::shared_ptr<const vision::PlanarCatalogue> catalogue, const rv1::TrackRequest& first,
-    int64_t max_image_pixels) {
+    int64_t max_image_pixels, AdmitStreamWork admit) {
   const vision::PlanarModel& model = *catalogue->entries().front().model;
   absl::StatusOr<std::optional<vision::CadModel>> cad = StoredCadModel(model);
   if (!cad.ok()) return cad.status();
@@ -148,9 +162,10 @@ absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
   }
   vision::TrackSessionOptions options;
   options.redetect_period_frames = static_cast<int>(first.redetect_period_frames());
+  options.background_detection = first.background_detection();
   return std::make_unique<PlanarFrameTracker>(std::move(catalogue), *std::move(object_frame),
                                               std::move(**cad), first.intrinsics(), initial,
-                                              options, max_image_pixels);
+                                              options, max_image_pixels, std::move(admit));
 }
 
 }  // namespace server

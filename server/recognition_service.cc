@@ -277,7 +277,11 @@ absl::Status RecognitionService::Track(grpc::ServerContext* context, TrackServer
     absl::StatusOr<AdmissionGate::Ticket> ticket = gate_->Enter(context->deadline(), stop);
     if (!ticket.ok()) return ticket.status();
     const FamilyCall call{**store, *cache_, options_.limits, stop};
-    tracker = found->family->StartTracking(call, found->entry, first);
+    AdmitStreamWork admit = [gate = gate_, deadline = context->deadline()](
+                                const vision::StopRequested& stop) {
+      return gate->Enter(deadline, stop);
+    };
+    tracker = found->family->StartTracking(call, found->entry, first, std::move(admit));
   }
   if (!tracker.ok()) return NamedNotFound(tracker.status(), VersionName(found->entry));
   const absl::Status status =

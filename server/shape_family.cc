@@ -376,8 +376,8 @@ class ShapeFamily final : public ModelFamily {
   }
 
   absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
-      const FamilyCall& call, const store::CatalogueEntry& entry,
-      const rv1::TrackRequest& first) const override {
+      const FamilyCall& call, const store::CatalogueEntry& entry, const rv1::TrackRequest& first,
+      AdmitStreamWork admit) const override {
     return absl::UnimplementedError(
         "tracking shape objects is not built yet: TrackStream follows planar objects learned "
         "with a CAD model");

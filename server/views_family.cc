@@ -255,8 +255,8 @@ class ViewsFamily final : public ModelFamily {
   }
 
   absl::StatusOr<std::unique_ptr<FrameTracker>> StartTracking(
-      const FamilyCall& call, const store::CatalogueEntry& entry,
-      const rv1::TrackRequest& first) const override {
+      const FamilyCall& call, const store::CatalogueEntry& entry, const rv1::TrackRequest& first,
+      AdmitStreamWork admit) const override {
     return absl::UnimplementedError(
         "tracking views objects is not built yet: TrackStream follows planar objects learned "
         "with a CAD model, or whatever moves in mode CONTOUR");

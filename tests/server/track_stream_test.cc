@@ -271,10 +271,48 @@ TEST_F(TrackStreamTest, ContourModeTakesNoObject) {
   rv1::TrackRequest first;
   first.set_mode(rv1::TRACK_MODE_CONTOUR);
   first.set_object_id("1");
-  const grpc::Status status = OpenAndClose(first);
+  grpc::Status status = OpenAndClose(first);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(status.error_message().find("mode CONTOUR"), std::string::npos)
       << status.error_message();
+  first.clear_object_id();
+  first.set_background_detection(true);
+  status = OpenAndClose(first);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("background_detection"), std::string::npos)
+      << status.error_message();
+}
+
+// With background_detection the first frame is answered before its detection ends, and a later
+// frame carries the detection's outcome (on noise: nothing found). Half-closing while a detection
+// runs ends the stream cleanly.
+TEST_F(TrackStreamTest, BackgroundDetectionAnswersFramesWhileItRuns) {
+  rv1::TrackRequest first;
+  first.set_object_id(LearnTrackable());
+  *first.mutable_intrinsics() = Camera700(320, 240);
+  first.set_background_detection(true);
+  grpc::ClientContext context;
+  auto stream = stub_->TrackStream(&context);
+  ASSERT_TRUE(stream->Write(first));
+  const std::string png = EncodePng(testing_server::NoiseImage(640, 480, 9));
+  std::vector<rv1::TrackResponse> answers;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  for (uint64_t id = 1; answers.empty() || !answers.back().detected(); ++id) {
+    ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "no detection ended";
+    ASSERT_TRUE(stream->Write(FrameMessage(id, png)));
+    rv1::TrackResponse response;
+    ASSERT_TRUE(stream->Read(&response));
+    EXPECT_EQ(response.frame_id(), id);
+    EXPECT_EQ(response.state(), rv1::TRACK_STATE_INITIALIZING) << response.error();
+    answers.push_back(response);
+  }
+  EXPECT_FALSE(answers.front().detected());  // answered while its detection had just begun
+  // The next detection starts on the frame that took this one's outcome; close while it runs.
+  stream->WritesDone();
+  rv1::TrackResponse extra;
+  EXPECT_FALSE(stream->Read(&extra));
+  const grpc::Status status = stream->Finish();
+  EXPECT_TRUE(status.ok()) << status.error_message();
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "vision/tracking/track_session.h"
 
+#include <algorithm>
+#include <chrono>
 #include <utility>
 
 namespace vision {
@@ -11,6 +13,11 @@ TrackSession::TrackSession(EdgeTracker tracker, PoseDetector detector, std::opti
       options_(options),
       pose_(initial) {}
 
+TrackSession::~TrackSession() {
+  cancel_background_ = true;
+  if (background_.valid()) background_.wait();
+}
+
 TrackStep TrackSession::Tracked(const EdgeTrackResult& result) {
   TrackStep step;
   step.state = TrackState::kTracking;
@@ -21,15 +28,19 @@ TrackStep TrackSession::Tracked(const EdgeTrackResult& result) {
   return step;
 }
 
-absl::StatusOr<TrackStep> TrackSession::Detect(const cv::Mat& gray, const StopRequested& stop) {
+TrackState TrackSession::Untracked() const {
+  return state_ == TrackState::kInitializing ? TrackState::kInitializing : TrackState::kLost;
+}
+
+absl::StatusOr<TrackStep> TrackSession::TrackDetected(const cv::Mat& gray,
+                                                      const std::optional<SE3>& found,
+                                                      const StopRequested& stop) {
   TrackStep step;
+  step.state = Untracked();
   step.detected = true;
-  frames_since_detection_ = 0;
-  absl::StatusOr<std::optional<SE3>> found = detector_(gray, stop);
-  if (!found.ok()) return found.status();
-  if (!found->has_value()) return step;
+  if (!found.has_value()) return step;
   tracker_.Reset();
-  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, **found, stop);
+  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, *found, stop);
   if (!tracked.ok()) return tracked.status();
   if (tracked->lost) return step;
   step = Tracked(*tracked);
@@ -37,45 +48,120 @@ absl::StatusOr<TrackStep> TrackSession::Detect(const cv::Mat& gray, const StopRe
   return step;
 }
 
-absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequested& stop) {
-  ++frames_since_detection_;
-  absl::StatusOr<TrackStep> step;
-  if (!pose_.has_value()) {
-    step = Detect(gray, stop);
-    if (!step.ok()) return step.status();
-    if (step->state == TrackState::kTracking) confirmations_left_ = options_.confirm_frames;
-    if (step->state != TrackState::kTracking) {
-      step->state = state_ == TrackState::kInitializing ? TrackState::kInitializing
-                                                        : TrackState::kLost;
-    }
-  } else {
-    const bool started = state_ != TrackState::kTracking;
-    const SE3 predicted = options_.constant_velocity && !started ? velocity_ * *pose_ : *pose_;
-    if (started) tracker_.Reset();
-    absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, predicted, stop);
+absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
+                                                const cv::Mat& gray, const StopRequested& stop) {
+  absl::StatusOr<TrackStep> step = TrackDetected(background_frame_, found, stop);
+  for (size_t i = 0; i <= since_background_.size(); ++i) {
+    if (!step.ok() || step->state != TrackState::kTracking) break;
+    const cv::Mat& frame = i < since_background_.size() ? since_background_[i] : gray;
+    absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(frame, step->pose, stop);
     if (!tracked.ok()) return tracked.status();
     if (tracked->lost) {
-      step = TrackStep{};
-      step->state = state_ == TrackState::kInitializing ? TrackState::kInitializing
-                                                        : TrackState::kLost;
+      step->state = Untracked();
     } else {
       step = Tracked(*tracked);
-      const bool confirming = confirmations_left_ > 0;
-      if (confirming) --confirmations_left_;
-      if (confirming || (options_.redetect_period_frames > 0 &&
-                         frames_since_detection_ >= options_.redetect_period_frames)) {
-        absl::StatusOr<TrackStep> redetected = Detect(gray, stop);
-        if (!redetected.ok()) return redetected.status();
-        if (redetected->state == TrackState::kTracking && redetected->quality > step->quality) {
-          step = *std::move(redetected);
-        } else {
-          step->detected = true;
-          // The detection's try left its polarities in the tracker: relearn them next frame.
-          tracker_.Reset();
-        }
-      }
+    }
+    step->detected = true;
+  }
+  background_frame_.release();
+  since_background_.clear();
+  return step;
+}
+
+absl::StatusOr<TrackStep> TrackSession::Detect(const cv::Mat& gray, const StopRequested& stop) {
+  frames_since_detection_ = 0;
+  absl::StatusOr<std::optional<SE3>> found = detector_(gray, stop);
+  if (!found.ok()) return found.status();
+  return TrackDetected(gray, *found, stop);
+}
+
+absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray,
+                                                          const StopRequested& stop) {
+  TrackStep step;
+  step.state = Untracked();
+  if (!pose_.has_value()) return step;
+  const bool started = state_ != TrackState::kTracking;
+  const SE3 predicted = options_.constant_velocity && !started ? velocity_ * *pose_ : *pose_;
+  if (started) tracker_.Reset();
+  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, predicted, stop);
+  if (!tracked.ok()) return tracked.status();
+  if (!tracked->lost) step = Tracked(*tracked);
+  return step;
+}
+
+absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
+                                                          const StopRequested& stop) {
+  if (!pose_.has_value()) {
+    absl::StatusOr<TrackStep> step = Detect(gray, stop);
+    if (step.ok() && step->state == TrackState::kTracking) {
+      confirmations_left_ = options_.confirm_frames;
+    }
+    return step;
+  }
+  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, stop);
+  if (!step.ok() || step->state != TrackState::kTracking) return step;
+  const bool confirming = confirmations_left_ > 0;
+  if (confirming) --confirmations_left_;
+  if (confirming || (options_.redetect_period_frames > 0 &&
+                     frames_since_detection_ >= options_.redetect_period_frames)) {
+    absl::StatusOr<TrackStep> redetected = Detect(gray, stop);
+    if (!redetected.ok()) return redetected.status();
+    if (redetected->state == TrackState::kTracking && redetected->quality > step->quality) {
+      return redetected;
+    }
+    step->detected = true;
+    // The detection's try left its polarities in the tracker: relearn them next frame.
+    tracker_.Reset();
+  }
+  return step;
+}
+
+absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
+                                                            const StopRequested& stop) {
+  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, stop);
+  if (!step.ok()) return step;
+  const bool ended = background_.valid() &&
+                     background_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+  if (background_.valid() && !ended &&
+      since_background_.size() < static_cast<size_t>(std::max(0, options_.catch_up_frames))) {
+    since_background_.push_back(gray.clone());
+  }
+  if (ended) {
+    absl::StatusOr<std::optional<SE3>> found = background_.get();
+    if (!found.ok()) return found.status();
+    const bool tracking = step->state == TrackState::kTracking;
+    absl::StatusOr<TrackStep> detected = CatchUp(*found, gray, stop);
+    if (!detected.ok()) return detected.status();
+    if (detected->state == TrackState::kTracking &&
+        (!tracking || detected->quality > step->quality)) {
+      if (!tracking) confirmations_left_ = options_.confirm_frames;
+      step = *std::move(detected);
+    } else {
+      step->detected = true;
+      // The detection's try left its polarities in the tracker: relearn them next frame.
+      if (tracking) tracker_.Reset();
     }
   }
+  const bool tracking = step->state == TrackState::kTracking;
+  const bool periodic = options_.redetect_period_frames > 0 &&
+                        frames_since_detection_ >= options_.redetect_period_frames;
+  if (!background_.valid() && (!tracking || confirmations_left_ > 0 || periodic)) {
+    if (tracking && confirmations_left_ > 0) --confirmations_left_;
+    frames_since_detection_ = 0;
+    background_frame_ = gray.clone();
+    background_ = std::async(std::launch::async, [this, frame = background_frame_] {
+      return detector_(frame, [this] { return cancel_background_.load(); });
+    });
+  }
+  return step;
+}
+
+absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequested& stop) {
+  ++frames_since_detection_;
+  absl::StatusOr<TrackStep> step = options_.background_detection
+                                       ? StepBesideDetection(gray, stop)
+                                       : StepWithDetection(gray, stop);
+  if (!step.ok()) return step.status();
   if (step->state == TrackState::kTracking) {
     velocity_ = pose_.has_value() && state_ == TrackState::kTracking
                     ? step->pose * pose_->Inverse()

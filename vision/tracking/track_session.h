@@ -3,7 +3,9 @@
 #ifndef RECOGNITION_VISION_TRACKING_TRACK_SESSION_H_
 #define RECOGNITION_VISION_TRACKING_TRACK_SESSION_H_
 
+#include <atomic>
 #include <functional>
+#include <future>
 #include <optional>
 #include <vector>
 
@@ -39,6 +41,19 @@ struct TrackSessionOptions {
   int confirm_frames = 4;
   // Predict each frame's pose from the last two (constant velocity) instead of the last one.
   bool constant_velocity = false;
+  // Run the detector beside the tracking, on a copy of the frame it starts on, instead of inside
+  // Step. Step then never waits for it: while it runs, frames are answered at the tracker's speed
+  // (tracked from the last pose, or not tracked), and its pose is taken on the first Step after
+  // it ends, carried by the tracker from the detection's frame through the frames since to that
+  // Step's frame (the object moved meanwhile, or left). A live camera's choice: a detection costs
+  // tens of frames of the tracker's time. Off, each frame waits for its own detection, as a
+  // recorded sequence needs (every frame answered for itself; deterministic).
+  bool background_detection = false;
+  // background_detection: at most this many frames kept while a detection runs to carry its pose
+  // (copies of the stream's frames; later ones are not kept, and the pose jumps from the last one
+  // kept to the frame the detection ends on). 16 frames is 67 ms at 240 fps and 0.5 s at 30, longer
+  // than a detection takes, and 16 tracker steps are about 5 ms.
+  int catch_up_frames = 16;
 };
 
 struct TrackStep {
@@ -46,7 +61,9 @@ struct TrackStep {
   SE3 pose;                   // camera from object; meaningful when state == kTracking
   double quality = 0;         // fraction of the model's control points matched (0 when not tracked)
   double residual_px = 0;     // robust RMS edge distance of the matched points
-  bool detected = false;      // the detector ran this frame
+  // A detection was used this frame: it ran on this frame, or (background_detection) it ended
+  // since the last Step.
+  bool detected = false;
   std::vector<ImageSegment> contour;  // the model's visible edges at `pose` (tracking only)
 };
 
@@ -55,18 +72,38 @@ class TrackSession {
   // `initial`: a pose to start from (the first frame refines it), or nullopt to detect it.
   TrackSession(EdgeTracker tracker, PoseDetector detector, std::optional<SE3> initial,
                TrackSessionOptions options = {});
+  // Cancels a background detection and waits for it.
+  ~TrackSession();
+
+  TrackSession(const TrackSession&) = delete;
+  TrackSession& operator=(const TrackSession&) = delete;
 
   // Processes the next frame (CV_8UC1, the tracker camera's size). Errors of the tracker or the
-  // detector (a wrong frame size, CANCELLED) leave the session as it was.
+  // detector (a wrong frame size, CANCELLED) leave the session as it was; a background
+  // detection's error is returned by the Step after it ends.
   absl::StatusOr<TrackStep> Step(const cv::Mat& gray, const StopRequested& stop = {});
 
   TrackState state() const { return state_; }
   const EdgeTracker& tracker() const { return tracker_; }
 
  private:
-  // Detects, then tracks from the detected pose; a detection the tracker does not confirm counts
-  // as none.
+  // The frame's step with the detector run inside it, or beside the tracking.
+  absl::StatusOr<TrackStep> StepWithDetection(const cv::Mat& gray, const StopRequested& stop);
+  absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, const StopRequested& stop);
+  // Tracks `gray` from the last pose (the state when it fails or there is none).
+  absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, const StopRequested& stop);
+  // Detects in `gray`, then tracks from the detected pose.
   absl::StatusOr<TrackStep> Detect(const cv::Mat& gray, const StopRequested& stop);
+  // Tracks `gray` from a detection's answer `found`; a detection the tracker does not confirm
+  // counts as none.
+  absl::StatusOr<TrackStep> TrackDetected(const cv::Mat& gray, const std::optional<SE3>& found,
+                                          const StopRequested& stop);
+  // The background detection's answer `found`, tracked on its own frame, then through the frames
+  // kept since and `gray`; lost on the way, it counts as none.
+  absl::StatusOr<TrackStep> CatchUp(const std::optional<SE3>& found, const cv::Mat& gray,
+                                    const StopRequested& stop);
+  // The state of a frame that is not tracked.
+  TrackState Untracked() const;
   static TrackStep Tracked(const EdgeTrackResult& result);
 
   EdgeTracker tracker_;
@@ -77,6 +114,12 @@ class TrackSession {
   SE3 velocity_;                 // pose_ = velocity_ * previous pose
   int frames_since_detection_ = 0;
   int confirmations_left_ = 0;   // frames on which the detector runs again (confirm_frames)
+  // background_detection: the detection running, if valid, its frame, the frames since (at most
+  // catch_up_frames) and its cancellation.
+  std::future<absl::StatusOr<std::optional<SE3>>> background_;
+  cv::Mat background_frame_;
+  std::vector<cv::Mat> since_background_;
+  std::atomic<bool> cancel_background_{false};
 };
 
 }  // namespace vision

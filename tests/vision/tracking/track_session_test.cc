@@ -1,6 +1,10 @@
 #include "vision/tracking/track_session.h"
 
+#include <atomic>
+#include <chrono>
+#include <future>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -115,6 +119,148 @@ TEST(TrackSessionTest, ABlankFrameLosesTheObjectAndTheNextDetectionFindsIt) {
   EXPECT_TRUE(step->detected);
   EXPECT_EQ(step->state, TrackState::kTracking);
   EXPECT_LT(CornerErrorPx(box, camera, step->pose, truth), 0.5);
+}
+
+// A detector that holds each call until `release` is set (or the session asks it to stop), then
+// answers `answer`.
+struct HeldDetector {
+  std::optional<SE3> answer;
+  std::atomic<bool> release{false};
+  std::atomic<int> calls{0};
+  std::atomic<bool> stopped{false};
+  // Waits (at most 10 s) until the detector has been called `n` times.
+  void AwaitCalls(int n) const {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (calls < n && std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+  PoseDetector AsDetector() {
+    return [this](const cv::Mat&, const StopRequested& stop) -> absl::StatusOr<std::optional<SE3>> {
+      ++calls;
+      while (!release) {
+        if (stop()) {
+          stopped = true;
+          return absl::CancelledError("stopped");
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      return answer;
+    };
+  }
+};
+
+// In the background, a detection does not hold the frames: they are answered (not tracked) while
+// it runs, and its pose is tracked on the first frame after it ends.
+TEST(TrackSessionTest, ABackgroundDetectionDoesNotHoldTheFrames) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  HeldDetector detector;
+  detector.answer = truth;
+  TrackSessionOptions options;
+  options.background_detection = true;
+  options.confirm_frames = 0;
+  TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+  const cv::Mat frame = Render(box, camera, truth);
+  for (int i = 0; i < 5; ++i) {
+    absl::StatusOr<TrackStep> step = session.Step(frame);
+    ASSERT_TRUE(step.ok()) << step.status();
+    EXPECT_EQ(step->state, TrackState::kInitializing);
+    EXPECT_FALSE(step->detected);
+  }
+  detector.AwaitCalls(1);
+  EXPECT_EQ(detector.calls, 1);  // one detection at a time
+  detector.release = true;
+  absl::StatusOr<TrackStep> step;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    step = session.Step(frame);
+    ASSERT_TRUE(step.ok()) << step.status();
+  } while (step->state != TrackState::kTracking && std::chrono::steady_clock::now() < give_up);
+  ASSERT_EQ(step->state, TrackState::kTracking);
+  EXPECT_TRUE(step->detected);
+  EXPECT_LT(CornerErrorPx(box, camera, step->pose, truth), 0.5);
+  step = session.Step(frame);
+  ASSERT_TRUE(step.ok());
+  EXPECT_EQ(step->state, TrackState::kTracking);
+  EXPECT_FALSE(step->detected);
+  EXPECT_EQ(detector.calls, 1);
+}
+
+// A background detection's pose is carried from its frame through the frames since to the frame
+// it ends on: the box moves 4 times its search range meanwhile and is tracked there all the same.
+// With a hidden frame among them the detection counts as none.
+TEST(TrackSessionTest, ABackgroundDetectionIsCarriedToTheFrameItEndsOn) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 start = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  std::vector<SE3> poses;
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 7; ++k) {
+    poses.push_back(SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.012 * k, 0, 0)) * start);
+    frames.push_back(Render(box, camera, poses.back()));
+  }
+  ASSERT_GT(CornerErrorPx(box, camera, poses.front(), poses.back()), 4 * 12);
+  const cv::Mat blank(kHeight, kWidth, CV_8UC1, cv::Scalar(128));
+  for (const bool hidden : {false, true}) {
+    HeldDetector detector;
+    detector.answer = poses.front();
+    TrackSessionOptions options;
+    options.background_detection = true;
+    options.confirm_frames = 0;
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+    for (int k = 0; k + 1 < static_cast<int>(frames.size()); ++k) {
+      absl::StatusOr<TrackStep> step = session.Step(hidden && k == 3 ? blank : frames[k]);
+      ASSERT_TRUE(step.ok()) << step.status();
+      EXPECT_EQ(step->state, TrackState::kInitializing);
+      if (k == 0) detector.AwaitCalls(1);
+    }
+    detector.release = true;
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    absl::StatusOr<TrackStep> step;
+    do {
+      step = session.Step(frames.back());
+      ASSERT_TRUE(step.ok()) << step.status();
+    } while (!step->detected && std::chrono::steady_clock::now() < give_up);
+    ASSERT_TRUE(step->detected);
+    if (hidden) {
+      EXPECT_EQ(step->state, TrackState::kInitializing);
+    } else {
+      ASSERT_EQ(step->state, TrackState::kTracking);
+      EXPECT_LT(CornerErrorPx(box, camera, step->pose, poses.back()), 0.5);
+    }
+  }
+}
+
+// While tracking, a loss starts a background detection at once; the frames after keep being
+// answered LOST until it ends, and a session that ends first stops it.
+TEST(TrackSessionTest, ALossStartsABackgroundDetectionThatTheSessionsEndStops) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  HeldDetector detector;
+  TrackSessionOptions options;
+  options.background_detection = true;
+  {
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), truth, options);
+    const cv::Mat frame = Render(box, camera, truth);
+    const cv::Mat blank(kHeight, kWidth, CV_8UC1, cv::Scalar(128));
+    absl::StatusOr<TrackStep> step = session.Step(frame);
+    ASSERT_TRUE(step.ok());
+    EXPECT_EQ(step->state, TrackState::kTracking);
+    for (int i = 0; i < 3; ++i) {
+      step = session.Step(blank);
+      ASSERT_TRUE(step.ok());
+      EXPECT_EQ(step->state, TrackState::kLost);
+    }
+    // The given pose needed no detection, so the one held is the loss's.
+    detector.AwaitCalls(1);
+    EXPECT_EQ(detector.calls, 1);
+    EXPECT_FALSE(detector.stopped);
+  }
+  EXPECT_TRUE(detector.stopped);
 }
 
 }  // namespace
