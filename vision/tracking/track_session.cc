@@ -9,6 +9,7 @@ namespace vision {
 TrackSession::TrackSession(EdgeTracker tracker, PoseDetector detector, std::optional<SE3> initial,
                            TrackSessionOptions options)
     : tracker_(std::move(tracker)),
+      trial_(tracker_.model(), tracker_.camera(), tracker_.options()),
       detector_(std::move(detector)),
       options_(options),
       pose_(initial) {}
@@ -39,8 +40,8 @@ absl::StatusOr<TrackStep> TrackSession::TrackDetected(const cv::Mat& gray,
   step.state = Untracked();
   step.detected = true;
   if (!found.has_value()) return step;
-  tracker_.Reset();
-  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, *found, stop);
+  trial_.Reset();
+  absl::StatusOr<EdgeTrackResult> tracked = trial_.Track(gray, *found, stop);
   if (!tracked.ok()) return tracked.status();
   if (tracked->lost) return step;
   step = Tracked(*tracked);
@@ -54,7 +55,7 @@ absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
   for (size_t i = 0; i <= since_background_.size(); ++i) {
     if (!step.ok() || step->state != TrackState::kTracking) break;
     const cv::Mat& frame = i < since_background_.size() ? since_background_[i] : gray;
-    absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(frame, step->pose, stop);
+    absl::StatusOr<EdgeTrackResult> tracked = trial_.Track(frame, step->pose, stop);
     if (!tracked.ok()) return tracked.status();
     if (tracked->lost) {
       step->state = Untracked();
@@ -94,6 +95,7 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
   if (!pose_.has_value()) {
     absl::StatusOr<TrackStep> step = Detect(gray, stop);
     if (step.ok() && step->state == TrackState::kTracking) {
+      Adopt();
       confirmations_left_ = options_.confirm_frames;
     }
     return step;
@@ -107,11 +109,10 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
     absl::StatusOr<TrackStep> redetected = Detect(gray, stop);
     if (!redetected.ok()) return redetected.status();
     if (redetected->state == TrackState::kTracking && redetected->quality > step->quality) {
+      Adopt();
       return redetected;
     }
     step->detected = true;
-    // The detection's try left its polarities in the tracker: relearn them next frame.
-    tracker_.Reset();
   }
   return step;
 }
@@ -135,11 +136,10 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
     if (detected->state == TrackState::kTracking &&
         (!tracking || detected->quality > step->quality)) {
       if (!tracking) confirmations_left_ = options_.confirm_frames;
+      Adopt();
       step = *std::move(detected);
     } else {
       step->detected = true;
-      // The detection's try left its polarities in the tracker: relearn them next frame.
-      if (tracking) tracker_.Reset();
     }
   }
   const bool tracking = step->state == TrackState::kTracking;

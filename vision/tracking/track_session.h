@@ -92,21 +92,29 @@ class TrackSession {
   absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, const StopRequested& stop);
   // Tracks `gray` from the last pose (the state when it fails or there is none).
   absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, const StopRequested& stop);
-  // Detects in `gray`, then tracks from the detected pose.
+  // A detection is tried on `trial_` (below), and adopted, or not, by the caller. The three
+  // ways to try one:
+  // detects in `gray`, then tracks from the detected pose;
   absl::StatusOr<TrackStep> Detect(const cv::Mat& gray, const StopRequested& stop);
-  // Tracks `gray` from a detection's answer `found`; a detection the tracker does not confirm
-  // counts as none.
+  // tracks `gray` from a detection's answer `found` (a detection the tracker does not confirm
+  // counts as none);
   absl::StatusOr<TrackStep> TrackDetected(const cv::Mat& gray, const std::optional<SE3>& found,
                                           const StopRequested& stop);
-  // The background detection's answer `found`, tracked on its own frame, then through the frames
-  // kept since and `gray`; lost on the way, it counts as none.
+  // tracks the background detection's answer `found` on its own frame, then through the frames
+  // kept since and `gray` (lost on the way, it counts as none).
   absl::StatusOr<TrackStep> CatchUp(const std::optional<SE3>& found, const cv::Mat& gray,
                                     const StopRequested& stop);
+  // Makes the tried detection's tracker the session's.
+  void Adopt() { std::swap(tracker_, trial_); }
   // The state of a frame that is not tracked.
   TrackState Untracked() const;
   static TrackStep Tracked(const EdgeTrackResult& result);
 
   EdgeTracker tracker_;
+  // A second tracker on which detections are tried: one that is not adopted leaves tracker_'s
+  // polarities and surface recording as they were (forgetting the recording would let the next
+  // frame, an occluder perhaps, be recorded as the object's surface).
+  EdgeTracker trial_;
   PoseDetector detector_;
   TrackSessionOptions options_;
   TrackState state_ = TrackState::kInitializing;

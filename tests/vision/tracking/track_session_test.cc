@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "tests/vision/tracking/rendered_box.h"
 
@@ -73,6 +74,36 @@ TEST(TrackSessionTest, ConfirmsADetectionOnTheNextFramesAndKeepsTheBetterPose) {
     }
     EXPECT_EQ(detector.calls, 4);  // the first frame and the 3 that confirm it
   }
+}
+
+// A re-detection that is not taken leaves the tracker's surface recording alone: the next frame,
+// filled by a busy occluder whose edges hold the model's control points, is lost, not recorded as
+// the object's surface and reported tracked.
+TEST(TrackSessionTest, ARejectedDetectionKeepsTheSurfaceThatLosesAnOccluder) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const SE3 off = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.016, 0, 0)) * truth;
+  cv::Mat occluder(kHeight, kWidth, CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(occluder, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(occluder, occluder, cv::Size(5, 5), 1.5);
+  ScriptedDetector detector{{off}};
+  TrackSessionOptions options;
+  options.redetect_period_frames = 1;
+  options.confirm_frames = 0;
+  TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), truth, options);
+  const cv::Mat frame = Render(box, camera, truth, /*textured=*/true);
+  for (int i = 0; i < 3; ++i) {
+    absl::StatusOr<TrackStep> step = session.Step(frame);
+    ASSERT_TRUE(step.ok()) << step.status();
+    ASSERT_EQ(step->state, TrackState::kTracking);
+    EXPECT_LT(CornerErrorPx(box, camera, step->pose, truth), 0.5) << "frame " << i;
+  }
+  ASSERT_GE(detector.calls, 2);  // rejected re-detections
+  absl::StatusOr<TrackStep> step = session.Step(occluder);
+  ASSERT_TRUE(step.ok()) << step.status();
+  EXPECT_EQ(step->state, TrackState::kLost);
 }
 
 TEST(TrackSessionTest, WithoutConfirmationTheDetectorRunsOnce) {
