@@ -451,6 +451,10 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
         .NumberField("rss_growth_first_flood_mb", stream->rss_growth_first_flood_mb)
         .IntField("tracked_fraction_pct", stream->tracked_fraction_pct)
         .NumberField("rss_growth_mb", stream->rss_growth_mb);
+    latency("server_", "_flood", stream->flood_server_latency);
+    json.IntField("flood_background_answers", stream->flood_background_answers)
+        .IntField("flood_background_tracked", stream->flood_background_tracked);
+    latency("server_", "_flood_background", stream->flood_background_server_latency);
     for (const bool background : {false, true}) {
       const LossFigures& f = background ? stream->losses_background : stream->losses_inline;
       json.BeginObject(background ? "losses_background_detection" : "losses_inline_detection");
@@ -749,6 +753,12 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   figures.flood_answers = flood.answers + longer.answers;
   figures.rss_growth_mb = ResidentMb() - rss_after_first;
   figures.rss_growth_first_flood_mb = rss_after_first - rss_before;
+  figures.flood_server_latency = Percentiles(flood.server_latencies_ms);
+  const StreamRun flood_background = RunOneStream(
+      *stub, *s, id, {.frames = frames_per_stream, .background_detection = true});
+  figures.flood_background_answers = flood_background.answers;
+  figures.flood_background_tracked = flood_background.tracked;
+  figures.flood_background_server_latency = Percentiles(flood_background.server_latencies_ms);
   // Losses: a busy texture (seeded noise, lightly blurred: something close to the lens) fills the
   // frame now and then, so each detection while it is there costs a full search.
   cv::Mat occluder(s->frames.front().size(), CV_8UC1);
@@ -769,7 +779,8 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       "staggered: p50 %.2f ms, p99 %.2f ms)\n"
       "server side: 1 stream p50 %.2f ms, p99 %.2f ms; 4 streams p50 %.2f ms, p99 %.2f ms; "
       "staggered p50 %.2f ms, p99 %.2f ms\n"
-      "flooded: %d answers, %u frames dropped; resident memory %+.1f MB over the first flood, "
+      "flooded: %d answers, %u frames dropped (first flood: server p50 %.2f ms, p99 %.2f ms); "
+      "resident memory %+.1f MB over the first flood, "
       "%+.1f MB over the second (twice as long)\n",
       kPacedFps, figures.fps_one_stream, figures.latency.p50, figures.latency.p99,
       figures.tracked_fraction_pct, kPacedFps / 4, figures.fps_per_stream_4,
@@ -777,8 +788,13 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       figures.latency_4_staggered.p99, figures.server_latency.p50, figures.server_latency.p99,
       figures.server_latency_4.p50, figures.server_latency_4.p99,
       figures.server_latency_4_staggered.p50, figures.server_latency_4_staggered.p99,
-      figures.flood_answers,
-      figures.dropped_frames, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
+      figures.flood_answers, figures.dropped_frames, figures.flood_server_latency.p50,
+      figures.flood_server_latency.p99, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
+  progress << absl::StrFormat(
+      "flooded with background detection: %d answers, %d tracking, server p50 %.2f ms, p99 %.2f "
+      "ms\n",
+      figures.flood_background_answers, figures.flood_background_tracked,
+      figures.flood_background_server_latency.p50, figures.flood_background_server_latency.p99);
   for (const bool background : {false, true}) {
     const LossFigures& f = background ? figures.losses_background : figures.losses_inline;
     progress << absl::StrFormat(

@@ -109,6 +109,11 @@ struct StreamFigures {
   uint64_t dropped_frames = 0;
   double rss_growth_first_flood_mb = 0;
   double rss_growth_mb = 0;
+  // The first flood's server-side latency, and the same flood with background_detection: its
+  // answers, how many of them TRACKING, and their server-side latency.
+  LatencyMs flood_server_latency;
+  int flood_background_answers = 0, flood_background_tracked = 0;
+  LatencyMs flood_background_server_latency;
   // Losses, each detection in its frame's turn (the default) and beside the tracking
   // (TrackRequest.background_detection).
   LossFigures losses_inline, losses_background;
