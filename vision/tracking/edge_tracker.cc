@@ -32,8 +32,6 @@ constexpr double kMinScalePx = 0.5;
 constexpr int kBisections = 10;
 // Step (pixels) at which VisibleEdges samples the visibility of an edge before bisecting.
 constexpr double kVisibilityStepPx = 2;
-// Fewer recorded surface patches in view than this say nothing about the surface.
-constexpr int kMinSurfacePatches = 8;
 
 // An edge can show when a face it borders looks at the camera (a free line always can).
 bool Candidate(const View& view, const Edge& e) {

@@ -49,6 +49,10 @@ struct ImageSegment {
   Eigen::Vector2d a, b;
 };
 
+// Fewer recorded surface patches in view than this say nothing about the surface: the surface
+// test passes.
+inline constexpr int kMinSurfacePatches = 8;
+
 struct EdgeTrackResult {
   SE3 pose;                     // camera from object after the update; `predicted` when lost
   int control_points = 0;       // sampled on visible edges (finest level)

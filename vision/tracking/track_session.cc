@@ -90,10 +90,30 @@ absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray,
   return step;
 }
 
+absl::StatusOr<TrackStep> TrackSession::Reacquire(const cv::Mat& gray, const StopRequested& stop) {
+  TrackStep step;
+  step.state = Untracked();
+  if (!before_loss_.has_value()) return step;
+  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, *before_loss_, stop);
+  if (!tracked.ok()) return tracked.status();
+  if (tracked->lost) return step;
+  if (tracked->surface_patches < kMinSurfacePatches) {
+    // Held by edges alone, the tracker has recorded what it sees as the object's new surface:
+    // this recording is no test any more.
+    before_loss_.reset();
+    return step;
+  }
+  // Confirmed like a detection: the pose found again may be a few pixels off.
+  confirmations_left_ = options_.confirm_frames;
+  return Tracked(*tracked);
+}
+
 absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
                                                           const StopRequested& stop) {
   if (!pose_.has_value()) {
-    absl::StatusOr<TrackStep> step = Detect(gray, stop);
+    absl::StatusOr<TrackStep> step = Reacquire(gray, stop);
+    if (!step.ok() || step->state == TrackState::kTracking) return step;
+    step = Detect(gray, stop);
     if (step.ok() && step->state == TrackState::kTracking) {
       Adopt();
       confirmations_left_ = options_.confirm_frames;
@@ -119,7 +139,8 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
 
 absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
                                                             const StopRequested& stop) {
-  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, stop);
+  absl::StatusOr<TrackStep> step =
+      pose_.has_value() ? TrackFromLastPose(gray, stop) : Reacquire(gray, stop);
   if (!step.ok()) return step;
   const bool ended = background_.valid() &&
                      background_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
@@ -167,7 +188,9 @@ absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequ
                     ? step->pose * pose_->Inverse()
                     : SE3();
     pose_ = step->pose;
+    before_loss_.reset();
   } else {
+    if (state_ == TrackState::kTracking) before_loss_ = pose_;
     pose_.reset();  // a pose that does not hold (tracked or given) is no start: detect instead
   }
   state_ = step->state;

@@ -92,6 +92,10 @@ class TrackSession {
   absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, const StopRequested& stop);
   // Tracks `gray` from the last pose (the state when it fails or there is none).
   absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, const StopRequested& stop);
+  // While lost: tracks `gray` from the pose held before the loss, with the surface recorded
+  // before it, taken only when that surface is seen again (an object the occluder uncovers
+  // where it was).
+  absl::StatusOr<TrackStep> Reacquire(const cv::Mat& gray, const StopRequested& stop);
   // A detection is tried on `trial_` (below), and adopted, or not, by the caller. The three
   // ways to try one:
   // detects in `gray`, then tracks from the detected pose;
@@ -119,6 +123,7 @@ class TrackSession {
   TrackSessionOptions options_;
   TrackState state_ = TrackState::kInitializing;
   std::optional<SE3> pose_;      // the last tracked (or the given initial) pose
+  std::optional<SE3> before_loss_;  // the last pose tracked before a loss, while lost
   SE3 velocity_;                 // pose_ = velocity_ * previous pose
   int frames_since_detection_ = 0;
   int confirmations_left_ = 0;   // frames on which the detector runs again (confirm_frames)

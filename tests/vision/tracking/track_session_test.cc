@@ -106,6 +106,40 @@ TEST(TrackSessionTest, ARejectedDetectionKeepsTheSurfaceThatLosesAnOccluder) {
   EXPECT_EQ(step->state, TrackState::kLost);
 }
 
+// An object uncovered where it was hidden is tracked again at once, with no detection (this
+// detector never finds it): the surface recorded before the loss is seen again. The occluder's
+// frames stay lost, however many.
+TEST(TrackSessionTest, AnObjectUncoveredWhereItWasIsReacquiredWithoutDetection) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  cv::Mat occluder(kHeight, kWidth, CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(occluder, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(occluder, occluder, cv::Size(5, 5), 1.5);
+  const SE3 moved = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.002, 0.001, 0)) * truth;
+  for (const bool background : {false, true}) {
+    ScriptedDetector detector{{std::nullopt}};
+    TrackSessionOptions options;
+    options.background_detection = background;
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), truth, options);
+    absl::StatusOr<TrackStep> step = session.Step(Render(box, camera, truth, /*textured=*/true));
+    ASSERT_TRUE(step.ok()) << step.status();
+    ASSERT_EQ(step->state, TrackState::kTracking);
+    for (int i = 0; i < 5; ++i) {
+      step = session.Step(occluder);
+      ASSERT_TRUE(step.ok()) << step.status();
+      EXPECT_EQ(step->state, TrackState::kLost) << "occluded frame " << i;
+    }
+    step = session.Step(Render(box, camera, moved, /*textured=*/true));
+    ASSERT_TRUE(step.ok()) << step.status();
+    ASSERT_EQ(step->state, TrackState::kTracking) << "background " << background;
+    // In the background a detection that found nothing may have ended meanwhile.
+    if (!background) EXPECT_FALSE(step->detected);
+    EXPECT_LT(CornerErrorPx(box, camera, step->pose, moved), 0.5);
+  }
+}
+
 TEST(TrackSessionTest, WithoutConfirmationTheDetectorRunsOnce) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const PinholeCamera camera = Camera();
