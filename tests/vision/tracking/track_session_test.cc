@@ -76,6 +76,16 @@ TEST(TrackSessionTest, ConfirmsADetectionOnTheNextFramesAndKeepsTheBetterPose) {
   }
 }
 
+// Something busy close to the lens filling the frame: seeded noise, lightly blurred. Its edges hold
+// about half of a model's control points wherever the model is.
+cv::Mat BusyOccluder() {
+  cv::Mat occluder(kHeight, kWidth, CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(occluder, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(occluder, occluder, cv::Size(5, 5), 1.5);
+  return occluder;
+}
+
 // A re-detection that is not taken leaves the tracker's surface recording alone: the next frame,
 // filled by a busy occluder whose edges hold the model's control points, is lost, not recorded as
 // the object's surface and reported tracked.
@@ -84,10 +94,7 @@ TEST(TrackSessionTest, ARejectedDetectionKeepsTheSurfaceThatLosesAnOccluder) {
   const PinholeCamera camera = Camera();
   const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
   const SE3 off = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.016, 0, 0)) * truth;
-  cv::Mat occluder(kHeight, kWidth, CV_8UC1);
-  cv::RNG rng(7);
-  rng.fill(occluder, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(occluder, occluder, cv::Size(5, 5), 1.5);
+  const cv::Mat occluder = BusyOccluder();
   ScriptedDetector detector{{off}};
   TrackSessionOptions options;
   options.redetect_period_frames = 1;
@@ -113,10 +120,7 @@ TEST(TrackSessionTest, AnObjectUncoveredWhereItWasIsReacquiredWithoutDetection) 
   const CadModel box = Box(0.12, 0.08, 0.06);
   const PinholeCamera camera = Camera();
   const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
-  cv::Mat occluder(kHeight, kWidth, CV_8UC1);
-  cv::RNG rng(7);
-  rng.fill(occluder, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(occluder, occluder, cv::Size(5, 5), 1.5);
+  const cv::Mat occluder = BusyOccluder();
   const SE3 moved = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.002, 0.001, 0)) * truth;
   for (const bool background : {false, true}) {
     ScriptedDetector detector{{std::nullopt}};
