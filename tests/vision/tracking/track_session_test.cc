@@ -77,7 +77,7 @@ TEST(TrackSessionTest, ConfirmsADetectionOnTheNextFramesAndKeepsTheBetterPose) {
 }
 
 // Something busy close to the lens filling the frame: seeded noise, lightly blurred. Its edges hold
-// about half of a model's control points wherever the model is.
+// many of a model's control points wherever it lies (45-56 % of the teabox's, docs/results.md).
 cv::Mat BusyOccluder() {
   cv::Mat occluder(kHeight, kWidth, CV_8UC1);
   cv::RNG rng(7);
