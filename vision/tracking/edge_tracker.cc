@@ -242,12 +242,14 @@ struct ControlPoint {
 absl::Status CheckOptions(const EdgeTrackerOptions& o) {
   if (!(o.control_point_spacing_px >= 1) || !std::isfinite(o.control_point_spacing_px) ||
       o.search_range_px < 1 || o.search_range_px > kMaxSearchRange || o.pyramid_levels < 1 ||
-      o.pyramid_levels > kMaxLevels || o.iterations < 1 || !(o.min_gradient >= 0) ||
+      o.pyramid_levels > kMaxLevels || o.iterations < 1 || o.refine_search_px < 0 ||
+      o.refine_search_px > kMaxSearchRange || !(o.min_gradient >= 0) ||
       !(o.tukey_c > 0) || !(o.min_matched_fraction >= 0) || !(o.near_plane_m > 0) ||
       o.border_px < 0 || !(o.min_surface_agreement >= 0 && o.min_surface_agreement <= 1)) {
     return absl::InvalidArgumentError(
         "edge tracker options out of range: spacing >= 1 px, search range 1..64 px, 1..4 "
-        "pyramid levels, >= 1 iteration, min gradient >= 0, Tukey c > 0, near plane > 0, "
+        "pyramid levels, >= 1 iteration, refine search 0..64 px, min gradient >= 0, Tukey c > 0, "
+        "near plane > 0, "
         "border >= 0, surface agreement in [0, 1]");
   }
   return absl::OkStatus();
@@ -414,6 +416,39 @@ void EdgeTracker::Reset() {
   state_->surface.Clear();
 }
 
+absl::StatusOr<int> EdgeTracker::SearchAndFit(const cv::Mat& img, int level, int range,
+                                              const StopRequested& stop, SE3& pose) {
+  if (stop && stop()) return absl::CancelledError("edge tracking stopped");
+  State& st = *state_;
+  const EdgeTrackerOptions& o = options_;
+  const PinholeCamera& camera = st.cameras[level];
+  BuildView(st.geometry, model_, camera, pose, &st.view);
+  SampleControlPoints(st.view, o.control_point_spacing_px, o.border_px, o.near_plane_m,
+                      &st.points);
+  int matched = 0;
+  for (ControlPoint& cp : st.points) {
+    EdgeHit hit;
+    cp.matched = SearchEdge(img, cp.pixel, cp.normal, range, st.polarity[cp.edge],
+                            o.min_gradient, &hit);
+    if (!cp.matched) continue;
+    cp.found = cp.pixel + hit.offset * cp.normal;
+    cp.sign = hit.sign;
+    ++matched;
+  }
+  if (matched < kMinMatches) return matched;
+  for (int it = 0; it < o.iterations; ++it) {
+    if (stop && stop()) return absl::CancelledError("edge tracking stopped");
+    Matrix6d h;
+    Vector6d rhs, xi;
+    Residuals(model_, st.geometry, camera, pose, o.tukey_c, &st.points, &st.scratch, &h, &rhs);
+    if (!SolveStep(h, rhs, &xi)) break;
+    pose = SE3::Exp(xi) * pose;
+    // Converged: 1e-6 m or rad moves a point well under 0.01 px at the working distances.
+    if (xi.squaredNorm() < 1e-12) break;
+  }
+  return matched;
+}
+
 absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE3& predicted,
                                                    const StopRequested& stop) {
   if (gray.type() != CV_8UC1 || gray.cols != camera_.width() || gray.rows != camera_.height()) {
@@ -434,39 +469,19 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
   SE3 pose = predicted;
   EdgeTrackResult result;
   for (int level = o.pyramid_levels - 1; level >= 0; --level) {
-    if (stop && stop()) return absl::CancelledError("edge tracking stopped");
-    const cv::Mat& img = level == 0 ? gray : st.pyramid[level];
-    const PinholeCamera& camera = st.cameras[level];
-    BuildView(st.geometry, model_, camera, pose, &st.view);
-    SampleControlPoints(st.view, o.control_point_spacing_px, o.border_px, o.near_plane_m,
-                        &st.points);
-    int matched = 0;
-    for (ControlPoint& cp : st.points) {
-      EdgeHit hit;
-      cp.matched = SearchEdge(img, cp.pixel, cp.normal, o.search_range_px, st.polarity[cp.edge],
-                              o.min_gradient, &hit);
-      if (!cp.matched) continue;
-      cp.found = cp.pixel + hit.offset * cp.normal;
-      cp.sign = hit.sign;
-      ++matched;
-    }
+    absl::StatusOr<int> matched =
+        SearchAndFit(level == 0 ? gray : st.pyramid[level], level, o.search_range_px, stop, pose);
+    if (!matched.ok()) return matched.status();
     if (level == 0) {
       result.control_points = static_cast<int>(st.points.size());
-      result.matched = matched;
+      result.matched = *matched;
       result.matched_fraction =
-          st.points.empty() ? 0.0 : static_cast<double>(matched) / st.points.size();
+          st.points.empty() ? 0.0 : static_cast<double>(*matched) / st.points.size();
     }
-    if (matched < kMinMatches) continue;
-    for (int it = 0; it < o.iterations; ++it) {
-      if (stop && stop()) return absl::CancelledError("edge tracking stopped");
-      Matrix6d h;
-      Vector6d rhs, xi;
-      Residuals(model_, st.geometry, camera, pose, o.tukey_c, &st.points, &st.scratch, &h, &rhs);
-      if (!SolveStep(h, rhs, &xi)) break;
-      pose = SE3::Exp(xi) * pose;
-      // Converged: 1e-6 m or rad moves a point well under 0.01 px at the working distances.
-      if (xi.squaredNorm() < 1e-12) break;
-    }
+  }
+  if (o.refine_search_px > 0 && result.matched >= kMinMatches) {
+    absl::StatusOr<int> refined = SearchAndFit(gray, 0, o.refine_search_px, stop, pose);
+    if (!refined.ok()) return refined.status();
   }
 
   result.lost = result.matched < kMinMatches || result.matched_fraction < o.min_matched_fraction;

@@ -31,6 +31,11 @@ struct EdgeTrackerOptions {
   int pyramid_levels = 1;
   // IRLS iterations per level at most, >= 1; they stop early once the update is below 1e-6.
   int iterations = 6;
+  // After the last level, the edges are searched again at the pose found, this far each side
+  // (0: not), and the pose refined on them. The wide search takes the strongest edge within
+  // search_range_px, often a texture edge beside the outline; near the converged pose the outline
+  // is the strongest edge left. 4 chosen on the tuning seeds 2 and 3 (docs/results.md); 0..64.
+  int refine_search_px = 4;
   double min_gradient = 12;  // gray levels per pixel along the normal for an edge
   double tukey_c = 4.685;    // Tukey's constant, in robust (MAD) standard deviations
   // The frame is lost below this fraction of control points matched within the search range.
@@ -103,6 +108,12 @@ class EdgeTracker {
 
  private:
   struct State;  // model geometry, pyramid, per-edge polarity, scratch buffers
+
+  // Samples control points at `pose`, searches `img` (pyramid level `level`) `range` pixels each
+  // side of them, and moves `pose` onto the edges found by IRLS (not when fewer than the minimum
+  // are found). The number found; CANCELLED when `stop` asks.
+  absl::StatusOr<int> SearchAndFit(const cv::Mat& img, int level, int range,
+                                   const StopRequested& stop, SE3& pose);
 
   CadModel model_;
   PinholeCamera camera_;

@@ -123,6 +123,30 @@ TEST(AlignToEdgesTest, MovesATiltedPoseOntoTheEdgesAndRefusesABlankImage) {
   EXPECT_FALSE(AlignToEdges(box, camera, cv::Mat(10, 10, CV_8UC1), start).ok());
 }
 
+// A pose 16 mm off: the wide search's strongest edges leave the fit about 8 px off on this frame;
+// searching again near the pose found brings it onto the outline.
+TEST(EdgeTrackerTest, TheRefiningSearchBringsAFarPoseOntoTheOutline) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const SE3 off = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.016, 0, 0)) * truth;
+  const cv::Mat frame = Render(box, camera, truth);
+  EdgeTrackerOptions wide_only;
+  wide_only.refine_search_px = 0;
+  for (const bool refine : {false, true}) {
+    EdgeTracker tracker(box, camera, refine ? EdgeTrackerOptions{} : wide_only);
+    absl::StatusOr<EdgeTrackResult> result = tracker.Track(frame, off);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_FALSE(result->lost);
+    const double error = CornerErrorPx(box, camera, result->pose, truth);
+    if (refine) {
+      EXPECT_LT(error, 0.5);
+    } else {
+      EXPECT_GT(error, 5);
+    }
+  }
+}
+
 TEST(EdgeTrackerTest, RefusesWrongImagesAndOptions) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const SE3 pose = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
@@ -139,6 +163,8 @@ TEST(EdgeTrackerTest, RefusesWrongImagesAndOptions) {
            [](EdgeTrackerOptions& o) { o.pyramid_levels = 5; },
            [](EdgeTrackerOptions& o) { o.control_point_spacing_px = 0; },
            [](EdgeTrackerOptions& o) { o.iterations = 0; },
+           [](EdgeTrackerOptions& o) { o.refine_search_px = -1; },
+           [](EdgeTrackerOptions& o) { o.refine_search_px = 65; },
            [](EdgeTrackerOptions& o) { o.near_plane_m = 0; }}) {
     EdgeTrackerOptions options;
     change(options);

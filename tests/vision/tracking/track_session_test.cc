@@ -42,9 +42,10 @@ struct ScriptedDetector {
 
 // The detector runs on the first frame and on each of the confirm_frames after it, and a
 // re-detection replaces the tracked pose only when the tracker matches more of the model there: a
-// detection 16 mm off (beyond the tracker's reach: it settles 8 px off on that frame) does not
-// replace an exact one. The rule on the edges is tested alone (the surface test off): the surface
-// recorded at a pose 8 px off disagrees once the tracker moves onto the right one.
+// detection 16 mm off (beyond the reach of a tracker without the refining search, which settles
+// 8 px off on that frame; with it the frame itself corrects this detection) does not replace an
+// exact one. The rule on the edges is tested alone (the surface test off): the surface recorded at
+// a pose 8 px off disagrees once the tracker moves onto the right one.
 TEST(TrackSessionTest, ConfirmsADetectionOnTheNextFramesAndKeepsTheBetterPose) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const PinholeCamera camera = Camera();
@@ -58,6 +59,7 @@ TEST(TrackSessionTest, ConfirmsADetectionOnTheNextFramesAndKeepsTheBetterPose) {
     options.confirm_frames = 3;
     EdgeTrackerOptions edges_only;
     edges_only.min_surface_agreement = 0;
+    edges_only.refine_search_px = 0;
     TrackSession session(EdgeTracker(box, camera, edges_only), detector.AsDetector(), std::nullopt,
                          options);
     for (int i = 0; i < 6; ++i) {
