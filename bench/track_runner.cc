@@ -621,14 +621,13 @@ LossFigures Losses(const StreamPlan& plan, const StreamRun& run) {
   for (int back = kLossPeriod; back + kLossPeriod - kLossFrames <= plan.frames;
        back += kLossPeriod) {
     const auto first = std::lower_bound(run.tracked_frames.begin(), run.tracked_frames.end(), back);
-    const bool recovered = first != run.tracked_frames.end() && !Hidden(plan, *first) &&
-                           *first < back + kLossPeriod;
-    const int frames = recovered ? *first - back : -1;
-    if (frames < 0) {
-      f.recovery_frames_max = -1;
+    if (first == run.tracked_frames.end() || Hidden(plan, *first) ||
+        *first >= back + kLossPeriod) {
+      f.recovery_frames_max = -1;  // one never recovered
       f.recovery_frames_mean = -1;
       return f;
     }
+    const int frames = *first - back;
     f.recovery_frames_max = std::max(f.recovery_frames_max, frames);
     sum += frames;
     ++gaps;

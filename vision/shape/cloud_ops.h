@@ -74,7 +74,6 @@ class CloudGrid {
   };
   static constexpr uint64_t kEmpty = ~uint64_t{0};
 
-
   int Coord(float v) const {
     // Clamped so that absurd coordinates alias cells (distances are still checked) instead of
     // overflowing.

@@ -249,8 +249,7 @@ absl::Status CheckOptions(const EdgeTrackerOptions& o) {
     return absl::InvalidArgumentError(
         "edge tracker options out of range: spacing >= 1 px, search range 1..64 px, 1..4 "
         "pyramid levels, >= 1 iteration, refine search 0..64 px, min gradient >= 0, Tukey c > 0, "
-        "near plane > 0, "
-        "border >= 0, surface agreement in [0, 1]");
+        "near plane > 0, border >= 0, surface agreement in [0, 1]");
   }
   return absl::OkStatus();
 }

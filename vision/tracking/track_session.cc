@@ -69,6 +69,17 @@ absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
   return step;
 }
 
+void TrackSession::TakeDetection(TrackStep detected, TrackStep& step) {
+  const bool tracking = step.state == TrackState::kTracking;
+  if (detected.state != TrackState::kTracking || (tracking && detected.quality <= step.quality)) {
+    step.detected = true;
+    return;
+  }
+  if (!tracking) confirmations_left_ = options_.confirm_frames;
+  std::swap(tracker_, trial_);
+  step = std::move(detected);
+}
+
 absl::StatusOr<TrackStep> TrackSession::Detect(const cv::Mat& gray, const StopRequested& stop) {
   frames_since_detection_ = 0;
   absl::StatusOr<std::optional<SE3>> found = detector_(gray, stop);
@@ -113,11 +124,9 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
   if (!pose_.has_value()) {
     absl::StatusOr<TrackStep> step = Reacquire(gray, stop);
     if (!step.ok() || step->state == TrackState::kTracking) return step;
-    step = Detect(gray, stop);
-    if (step.ok() && step->state == TrackState::kTracking) {
-      Adopt();
-      confirmations_left_ = options_.confirm_frames;
-    }
+    absl::StatusOr<TrackStep> detected = Detect(gray, stop);
+    if (!detected.ok()) return detected.status();
+    TakeDetection(*std::move(detected), *step);
     return step;
   }
   absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, stop);
@@ -128,11 +137,7 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
                      frames_since_detection_ >= options_.redetect_period_frames)) {
     absl::StatusOr<TrackStep> redetected = Detect(gray, stop);
     if (!redetected.ok()) return redetected.status();
-    if (redetected->state == TrackState::kTracking && redetected->quality > step->quality) {
-      Adopt();
-      return redetected;
-    }
-    step->detected = true;
+    TakeDetection(*std::move(redetected), *step);
   }
   return step;
 }
@@ -151,17 +156,9 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
   if (ended) {
     absl::StatusOr<std::optional<SE3>> found = background_.get();
     if (!found.ok()) return found.status();
-    const bool tracking = step->state == TrackState::kTracking;
     absl::StatusOr<TrackStep> detected = CatchUp(*found, gray, stop);
     if (!detected.ok()) return detected.status();
-    if (detected->state == TrackState::kTracking &&
-        (!tracking || detected->quality > step->quality)) {
-      if (!tracking) confirmations_left_ = options_.confirm_frames;
-      Adopt();
-      step = *std::move(detected);
-    } else {
-      step->detected = true;
-    }
+    TakeDetection(*std::move(detected), *step);
   }
   const bool tracking = step->state == TrackState::kTracking;
   const bool periodic = options_.redetect_period_frames > 0 &&

@@ -96,7 +96,7 @@ class TrackSession {
   // before it, taken only when that surface is seen again (an object the occluder uncovers
   // where it was).
   absl::StatusOr<TrackStep> Reacquire(const cv::Mat& gray, const StopRequested& stop);
-  // A detection is tried on `trial_` (below), and adopted, or not, by the caller. The three
+  // A detection is tried on `trial_` (below), and taken, or not, by TakeDetection. The three
   // ways to try one:
   // detects in `gray`, then tracks from the detected pose;
   absl::StatusOr<TrackStep> Detect(const cv::Mat& gray, const StopRequested& stop);
@@ -108,8 +108,11 @@ class TrackSession {
   // kept since and `gray` (lost on the way, it counts as none).
   absl::StatusOr<TrackStep> CatchUp(const std::optional<SE3>& found, const cv::Mat& gray,
                                     const StopRequested& stop);
-  // Makes the tried detection's tracker the session's.
-  void Adopt() { std::swap(tracker_, trial_); }
+  // The one rule for a tried detection `detected` (its step, from one of the three above): it
+  // replaces `step` when it tracks and `step` does not, or when it matches more of the model; its
+  // tracker then becomes the session's, and one that starts tracking is confirmed on the next
+  // frames. Otherwise `step` only notes that a detection was used.
+  void TakeDetection(TrackStep detected, TrackStep& step);
   // The state of a frame that is not tracked.
   TrackState Untracked() const;
   static TrackStep Tracked(const EdgeTrackResult& result);

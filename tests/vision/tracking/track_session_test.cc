@@ -141,7 +141,9 @@ TEST(TrackSessionTest, AnObjectUncoveredWhereItWasIsReacquiredWithoutDetection) 
     ASSERT_TRUE(step.ok()) << step.status();
     ASSERT_EQ(step->state, TrackState::kTracking) << "background " << background;
     // In the background a detection that found nothing may have ended meanwhile.
-    if (!background) EXPECT_FALSE(step->detected);
+    if (!background) {
+      EXPECT_FALSE(step->detected);
+    }
     EXPECT_LT(CornerErrorPx(box, camera, step->pose, moved), 0.5);
   }
 }
