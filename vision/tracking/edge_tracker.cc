@@ -157,19 +157,25 @@ int Reach(const Eigen::Vector2d& p, const Eigen::Vector2d& d, int w, int h, int 
 struct EdgeHit {
   double offset = 0;  // along the normal, pixels, sub-pixel
   int sign = 0;       // of the intensity step along the normal
+  float strength = 0;
 };
 
-// The image edge along the normal `n` through `p`: the intensity profile is averaged over three
+constexpr int kMaxHypotheses = 4;
+
+// The image edges along the normal `n` through `p`: the intensity profile is averaged over three
 // lines parallel to the normal (one pixel apart along the edge) against noise and texture, then
-// differentiated by central differences; the strongest local maximum of the gradient with the
-// expected sign (`polarity`, 0 for either) and at least `min_gradient` is taken, refined by a
-// parabola through its neighbours.
-// Strongest rather than nearest, by measurement on the textured teabox sequence: an object's own
-// texture puts edges of the same polarity inside a foreshortened face, nearer the predicted
-// outline than its silhouette, and the nearest maximum locked onto them within ten frames
-// (14.9 px mean corner error against 0.20 px for the strongest).
-bool SearchEdge(const cv::Mat& img, const Eigen::Vector2d& p, const Eigen::Vector2d& n, int range,
-                int polarity, double min_gradient, EdgeHit* hit) {
+// differentiated by central differences; the `hypotheses` strongest local maxima of the gradient
+// with the expected sign (`polarity`, 0 for either) and at least `min_gradient` go to `hits`,
+// strongest first, each refined by a parabola through its neighbours. Returns how many.
+// The strongest rather than the nearest, by measurement on the textured teabox sequence: an
+// object's own texture puts edges of the same polarity inside a foreshortened face, nearer the
+// predicted outline than its silhouette, and the nearest maximum locked onto them within ten
+// frames (14.9 px mean corner error against 0.20 px for the strongest). But the strongest alone is
+// often a printed edge beside the outline, stronger than the outline itself; with the two
+// strongest, IRLS fits the one nearer the model edge at each iteration (the multiple hypotheses of
+// Vacchetti, Lepetit and Fua, ISMAR 2004).
+int SearchEdge(const cv::Mat& img, const Eigen::Vector2d& p, const Eigen::Vector2d& n, int range,
+               int polarity, double min_gradient, int hypotheses, EdgeHit* hits) {
   const Eigen::Vector2d tangent(-n.y(), n.x());
   int reach_pos = range + 2, reach_neg = range + 2;
   for (int side = -1; side <= 1; side += 2) {
@@ -195,9 +201,8 @@ bool SearchEdge(const cv::Mat& img, const Eigen::Vector2d& p, const Eigen::Vecto
   for (int k = k_lo - 1; k <= k_hi + 1; ++k) {
     gradient[base + k] = (profile[base + k + 1] - profile[base + k - 1]) * (1.0f / 6);
   }
-  int best = std::numeric_limits<int>::max();
-  float best_value = 0;
-  int best_sign = 0;
+  // The `hypotheses` strongest maxima, strongest first (ties: the nearer first).
+  int found = 0;
   for (int k = k_lo; k <= k_hi; ++k) {
     const float g = gradient[base + k];
     const int sign = g > 0 ? 1 : -1;
@@ -205,20 +210,25 @@ bool SearchEdge(const cv::Mat& img, const Eigen::Vector2d& p, const Eigen::Vecto
     const float v = sign * g, before = sign * gradient[base + k - 1],
                 after = sign * gradient[base + k + 1];
     if (!(v > 0) || v < min_gradient || v < before || v <= after) continue;
-    if (v > best_value || (v == best_value && std::abs(k) < std::abs(best))) {
-      best = k;
-      best_value = v;
-      best_sign = sign;
+    int at = found;
+    while (at > 0 && (v > hits[at - 1].strength ||
+                      (v == hits[at - 1].strength && std::abs(k) < std::abs(hits[at - 1].offset)))) {
+      --at;
     }
+    if (at >= hypotheses) continue;
+    found = std::min(found + 1, hypotheses);
+    for (int j = found - 1; j > at; --j) hits[j] = hits[j - 1];
+    hits[at] = EdgeHit{static_cast<double>(k), sign, v};
   }
-  if (best_sign == 0) return false;
-  const double a = best_sign * gradient[base + best - 1], b = best_value,
-               c = best_sign * gradient[base + best + 1];
-  const double curvature = a - 2 * b + c;
-  const double delta = curvature < 0 ? std::clamp(0.5 * (a - c) / curvature, -0.5, 0.5) : 0.0;
-  hit->offset = best + delta;
-  hit->sign = best_sign;
-  return true;
+  for (int i = 0; i < found; ++i) {
+    const int k = static_cast<int>(hits[i].offset);
+    const double a = hits[i].sign * gradient[base + k - 1], b = hits[i].strength,
+                 c = hits[i].sign * gradient[base + k + 1];
+    const double curvature = a - 2 * b + c;
+    const double delta = curvature < 0 ? std::clamp(0.5 * (a - c) / curvature, -0.5, 0.5) : 0.0;
+    hits[i].offset = k + delta;
+  }
+  return found;
 }
 
 double Tukey(double r, double c) {
@@ -234,8 +244,10 @@ struct ControlPoint {
   int edge = 0;
   Eigen::Vector2d pixel, normal;  // at the pose it was sampled at (level pixels)
   bool matched = false;
-  Eigen::Vector2d found = Eigen::Vector2d::Zero();  // the image edge along the normal
-  int sign = 0;                                     // polarity of the image edge found
+  int hypotheses = 0;  // image edges found along the normal, strongest first
+  std::array<Eigen::Vector2d, kMaxHypotheses> found;
+  std::array<int8_t, kMaxHypotheses> signs;
+  int chosen = 0;  // the hypothesis nearest the model edge at the current pose
   double residual = 0, weight = 0;
 };
 
@@ -243,12 +255,13 @@ absl::Status CheckOptions(const EdgeTrackerOptions& o) {
   if (!(o.control_point_spacing_px >= 1) || !std::isfinite(o.control_point_spacing_px) ||
       o.search_range_px < 1 || o.search_range_px > kMaxSearchRange || o.pyramid_levels < 1 ||
       o.pyramid_levels > kMaxLevels || o.iterations < 1 || o.refine_search_px < 0 ||
+      o.edge_hypotheses < 1 || o.edge_hypotheses > kMaxHypotheses ||
       o.refine_search_px > kMaxSearchRange || !(o.min_gradient >= 0) ||
       !(o.tukey_c > 0) || !(o.min_matched_fraction >= 0) || !(o.near_plane_m > 0) ||
       o.border_px < 0 || !(o.min_surface_agreement >= 0 && o.min_surface_agreement <= 1)) {
     return absl::InvalidArgumentError(
         "edge tracker options out of range: spacing >= 1 px, search range 1..64 px, 1..4 "
-        "pyramid levels, >= 1 iteration, refine search 0..64 px, min gradient >= 0, Tukey c > 0, "
+        "pyramid levels, >= 1 iteration, refine search 0..64 px, 1..4 edge hypotheses, min gradient >= 0, Tukey c > 0, "
         "near plane > 0, border >= 0, surface agreement in [0, 1]");
   }
   return absl::OkStatus();
@@ -325,7 +338,16 @@ void Residuals(const CadModel& model, const Geometry& g, const PinholeCamera& ca
     const Eigen::Matrix<double, 2, 3> jp = camera.ProjectJacobian(xc);
     const Eigen::Vector2d along = jp * (pose.rotation() * (model.points[e.b] - model.points[e.a]));
     const Eigen::Vector2d n = Eigen::Vector2d(-along.y(), along.x()).normalized();
-    cp.residual = n.dot(cp.found - camera.Project(xc));
+    const Eigen::Vector2d projected = camera.Project(xc);
+    cp.chosen = 0;
+    cp.residual = n.dot(cp.found[0] - projected);
+    for (int i = 1; i < cp.hypotheses; ++i) {
+      const double r = n.dot(cp.found[i] - projected);
+      if (std::abs(r) < std::abs(cp.residual)) {
+        cp.residual = r;
+        cp.chosen = i;
+      }
+    }
     scratch->push_back(std::abs(cp.residual));
   }
   if (scratch->empty()) return;
@@ -426,12 +448,15 @@ absl::StatusOr<int> EdgeTracker::SearchAndFit(const cv::Mat& img, int level, int
                       &st.points);
   int matched = 0;
   for (ControlPoint& cp : st.points) {
-    EdgeHit hit;
-    cp.matched = SearchEdge(img, cp.pixel, cp.normal, range, st.polarity[cp.edge],
-                            o.min_gradient, &hit);
+    std::array<EdgeHit, kMaxHypotheses> hits;
+    cp.hypotheses = SearchEdge(img, cp.pixel, cp.normal, range, st.polarity[cp.edge],
+                               o.min_gradient, o.edge_hypotheses, hits.data());
+    cp.matched = cp.hypotheses > 0;
     if (!cp.matched) continue;
-    cp.found = cp.pixel + hit.offset * cp.normal;
-    cp.sign = hit.sign;
+    for (int i = 0; i < cp.hypotheses; ++i) {
+      cp.found[i] = cp.pixel + hits[i].offset * cp.normal;
+      cp.signs[i] = static_cast<int8_t>(hits[i].sign);
+    }
     ++matched;
   }
   if (matched < kMinMatches) return matched;
@@ -512,7 +537,7 @@ absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE
       if (!cp.matched || cp.weight == 0) continue;
       sum_w += cp.weight;
       sum_wr2 += cp.weight * cp.residual * cp.residual;
-      st.votes[cp.edge][0] += cp.sign;
+      st.votes[cp.edge][0] += cp.signs[cp.chosen];
       st.votes[cp.edge][1] += 1;
     }
     result.residual_px = sum_w > 0 ? std::sqrt(sum_wr2 / sum_w) : 0;

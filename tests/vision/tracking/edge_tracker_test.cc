@@ -147,6 +147,55 @@ TEST(EdgeTrackerTest, TheRefiningSearchBringsAFarPoseOntoTheOutline) {
   }
 }
 
+// The face seen most nearly face-on printed with a strong-contrast panel 25 % inside its outline,
+// as packaging often is: along the normals of its edges the panel's edge is the strongest. A fresh
+// tracker 2 px off fits the outline when it keeps the two strongest edges and fits the nearer;
+// keeping only the strongest, it fits the panel.
+TEST(EdgeTrackerTest, AStrongerPrintedEdgeInsideTheOutlineDoesNotPullTheFit) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const Eigen::Vector3d eye = -(truth.rotation().transpose() * truth.translation());
+  const std::vector<int>* frontal = nullptr;
+  double best_cosine = 0;
+  for (const std::vector<int>& face : box.faces) {
+    const Eigen::Vector3d n = (box.points[face[1]] - box.points[face[0]])
+                                  .cross(box.points[face[2]] - box.points[face[0]]);
+    const double cosine = n.normalized().dot((eye - box.points[face[0]]).normalized());
+    if (cosine > best_cosine) {
+      best_cosine = cosine;
+      frontal = &face;
+    }
+  }
+  ASSERT_NE(frontal, nullptr);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int i : *frontal) centre += box.points[i] / frontal->size();
+  std::vector<cv::Point> panel;
+  for (int i : *frontal) {
+    const Eigen::Vector2d q = camera.Project(truth * (centre + 0.75 * (box.points[i] - centre)));
+    panel.emplace_back(static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y())));
+  }
+  cv::Mat frame = Render(box, camera, truth);
+  const int face_gray = frame.at<uchar>((panel[0] + panel[2]) / 2);
+  cv::fillConvexPoly(frame, panel, cv::Scalar(face_gray < 128 ? 255 : 0), cv::LINE_AA);
+  const SE3 off = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0015, -0.001, 0)) * truth;
+  ASSERT_GT(CornerErrorPx(box, camera, off, truth), 1.5);
+  for (const int hypotheses : {1, 2}) {
+    EdgeTrackerOptions options;
+    options.edge_hypotheses = hypotheses;
+    EdgeTracker tracker(box, camera, options);
+    absl::StatusOr<EdgeTrackResult> result = tracker.Track(frame, off);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const double error = CornerErrorPx(box, camera, result->pose, truth);
+    if (hypotheses == 1) {
+      EXPECT_GT(error, 3);
+    } else {
+      EXPECT_FALSE(result->lost);
+      EXPECT_LT(error, 0.3);
+    }
+  }
+}
+
 TEST(EdgeTrackerTest, RefusesWrongImagesAndOptions) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const SE3 pose = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
@@ -165,6 +214,8 @@ TEST(EdgeTrackerTest, RefusesWrongImagesAndOptions) {
            [](EdgeTrackerOptions& o) { o.iterations = 0; },
            [](EdgeTrackerOptions& o) { o.refine_search_px = -1; },
            [](EdgeTrackerOptions& o) { o.refine_search_px = 65; },
+           [](EdgeTrackerOptions& o) { o.edge_hypotheses = 0; },
+           [](EdgeTrackerOptions& o) { o.edge_hypotheses = 5; },
            [](EdgeTrackerOptions& o) { o.near_plane_m = 0; }}) {
     EdgeTrackerOptions options;
     change(options);
