@@ -170,10 +170,10 @@ constexpr int kMaxHypotheses = 4;
 // The strongest rather than the nearest, by measurement on the textured teabox sequence: an
 // object's own texture puts edges of the same polarity inside a foreshortened face, nearer the
 // predicted outline than its silhouette, and the nearest maximum locked onto them within ten
-// frames (14.9 px mean corner error against 0.20 px for the strongest). But the strongest alone is
-// often a printed edge beside the outline, stronger than the outline itself; with the two
-// strongest, IRLS fits the one nearer the model edge at each iteration (the multiple hypotheses of
-// Vacchetti, Lepetit and Fua, ISMAR 2004).
+// frames (14.9 px mean corner error against 0.20 px for the strongest). But with either polarity
+// allowed twice as many maxima compete, and the strongest is often a printed edge beside the
+// outline; for those edges the caller keeps the two strongest, and IRLS fits the one nearer the
+// model edge at each iteration (the multiple hypotheses of Vacchetti, Lepetit and Fua, ISMAR 2004).
 int SearchEdge(const cv::Mat& img, const Eigen::Vector2d& p, const Eigen::Vector2d& n, int range,
                int polarity, double min_gradient, int hypotheses, EdgeHit* hits) {
   const Eigen::Vector2d tangent(-n.y(), n.x());
@@ -449,8 +449,9 @@ absl::StatusOr<int> EdgeTracker::SearchAndFit(const cv::Mat& img, int level, int
   int matched = 0;
   for (ControlPoint& cp : st.points) {
     std::array<EdgeHit, kMaxHypotheses> hits;
-    cp.hypotheses = SearchEdge(img, cp.pixel, cp.normal, range, st.polarity[cp.edge],
-                               o.min_gradient, o.edge_hypotheses, hits.data());
+    const int polarity = st.polarity[cp.edge];
+    cp.hypotheses = SearchEdge(img, cp.pixel, cp.normal, range, polarity, o.min_gradient,
+                               polarity == 0 ? o.edge_hypotheses : 1, hits.data());
     cp.matched = cp.hypotheses > 0;
     if (!cp.matched) continue;
     for (int i = 0; i < cp.hypotheses; ++i) {

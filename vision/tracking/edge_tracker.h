@@ -36,9 +36,10 @@ struct EdgeTrackerOptions {
   // search_range_px, often a texture edge beside the outline; near the converged pose the outline
   // is the strongest edge left. 4 chosen on the tuning seeds 2 and 3 (docs/results.md); 0..64.
   int refine_search_px = 4;
-  // Image edges kept per control point, the strongest, 1..4; each IRLS iteration fits the one
-  // nearest the model edge at the current pose. 2 chosen on the tuning seeds 2 to 5
-  // (docs/results.md): 1, 2, 3 put 1185, 1369, 1380 of 1920 frames within 2 px.
+  // Image edges kept per control point, the strongest, while its model edge's polarity is
+  // unknown (the first frame after Reset, an edge just come into view), 1..4; each IRLS iteration
+  // fits the one nearest the model edge at the current pose. Once the polarity is known, the
+  // strongest edge of that sign alone. 2 chosen on the tuning seeds 2 to 5 (docs/results.md).
   int edge_hypotheses = 2;
   double min_gradient = 12;  // gray levels per pixel along the normal for an edge
   double tukey_c = 4.685;    // Tukey's constant, in robust (MAD) standard deviations
