@@ -71,7 +71,9 @@ absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
 
 void TrackSession::TakeDetection(TrackStep detected, TrackStep& step) {
   const bool tracking = step.state == TrackState::kTracking;
-  if (detected.state != TrackState::kTracking || (tracking && detected.quality <= step.quality)) {
+  if (detected.state != TrackState::kTracking ||
+      (tracking ? detected.quality <= step.quality
+                : detected.residual_px > options_.max_acquisition_residual_px)) {
     step.detected = true;
     return;
   }

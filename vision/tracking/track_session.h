@@ -39,6 +39,12 @@ struct TrackSessionOptions {
   // back into view is first found while still partly hidden, at a poor pose the tracker would
   // otherwise keep (docs/results.md, full occlusion).
   int confirm_frames = 4;
+  // A detection that would start tracking (not one replacing a tracked pose) is taken only when
+  // the tracker fits it within this robust RMS edge residual, pixels. A detection of an object
+  // still partly hidden can be far off and yet match enough edges (the occluder's) to be tracked
+  // on its own frame. 1 chosen on the tuning seeds 2 to 5 (docs/results.md): of the detections
+  // that started tracking, 35 of the 45 more than 5 px off are above it, 2 of the 325 within 2 px.
+  double max_acquisition_residual_px = 1.0;
   // Predict each frame's pose from the last two (constant velocity) instead of the last one.
   bool constant_velocity = false;
   // Run the detector beside the tracking, on a copy of the frame it starts on, instead of inside

@@ -148,6 +148,38 @@ TEST(TrackSessionTest, AnObjectUncoveredWhereItWasIsReacquiredWithoutDetection) 
   }
 }
 
+// A detection starts tracking only when the model's edges fit it well: in a box 1 cm deeper than
+// the model the tracker, started at the detected pose, matches most edges but at a robust RMS of
+// about 2 px (a real box, 0.05 px), the kind of fit a detection of a partly hidden object gets
+// from the occluder's edges. The same detection is taken with the limit raised.
+TEST(TrackSessionTest, ADetectionTheEdgesFitOnlyPoorlyDoesNotStartTracking) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const cv::Mat deeper = Render(Box(0.12, 0.08, 0.07), camera, truth);
+  for (const double limit : {1.0, 3.0}) {
+    ScriptedDetector detector{{truth}};
+    TrackSessionOptions options;
+    options.max_acquisition_residual_px = limit;
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+    absl::StatusOr<TrackStep> step = session.Step(deeper);
+    ASSERT_TRUE(step.ok()) << step.status();
+    EXPECT_TRUE(step->detected);
+    if (limit == 1.0) {
+      EXPECT_EQ(step->state, TrackState::kInitializing);
+    } else {
+      ASSERT_EQ(step->state, TrackState::kTracking);
+      EXPECT_GT(step->residual_px, 1.0);
+    }
+  }
+  ScriptedDetector detector{{truth}};
+  TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt);
+  absl::StatusOr<TrackStep> step = session.Step(Render(box, camera, truth));
+  ASSERT_TRUE(step.ok()) << step.status();
+  EXPECT_EQ(step->state, TrackState::kTracking);
+  EXPECT_LT(step->residual_px, 0.5);
+}
+
 TEST(TrackSessionTest, WithoutConfirmationTheDetectorRunsOnce) {
   const CadModel box = Box(0.12, 0.08, 0.06);
   const PinholeCamera camera = Camera();
