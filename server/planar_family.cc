@@ -1,6 +1,7 @@
 #include "server/planar_family.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -194,6 +195,15 @@ class PlanarFamily final : public ModelFamily {
       if (!cad.ok()) {
         return absl::InvalidArgumentError(
             absl::StrCat("planar.cad_model: ", std::string(cad.status().message())));
+      }
+      std::array<Eigen::Vector2d, 4> pixels;
+      std::array<Eigen::Vector3d, 4> points;
+      for (int i = 0; i < 4; ++i) {
+        pixels[i] = {planar.image_points(i).x(), planar.image_points(i).y()};
+        points[i] = {planar.cad_points(i).x(), planar.cad_points(i).y(), planar.cad_points(i).z()};
+      }
+      if (absl::Status s = vision::CheckPictureOnFace(*cad, pixels, points); !s.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("planar: ", std::string(s.message())));
       }
     }
     absl::StatusOr<cv::Mat> gray =

@@ -257,6 +257,24 @@ TEST_F(ServiceTest, LearnRejectsBadInputWithInvalidArgument) {
     r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
     r.mutable_planar()->mutable_cad_model()->set_data("V1\n8\n0 0 0\n");
   });
+  add("CAD model whose face the picture shows from behind", [](auto& r) {
+    testing_server::AddTeaboxFace(*r.mutable_planar(), 256, 256);
+    for (int i = 0; i < 4; ++i) {  // mirrored: the same CAD corners at the other side's pixels
+      rv1::Point2& p = *r.mutable_planar()->mutable_image_points(i);
+      p.set_x(256 - p.x());
+    }
+    r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+    r.mutable_planar()->mutable_cad_model()->set_data(testing_server::kTeaboxCao);
+  });
+  add("CAD points on no face of the CAD model", [](auto& r) {
+    testing_server::AddTeaboxFace(*r.mutable_planar(), 256, 256);
+    for (int i = 0; i < 4; ++i) {  // 2 cm inside the box
+      rv1::Point3& q = *r.mutable_planar()->mutable_cad_points(i);
+      q.set_y(q.y() + 0.02);
+    }
+    r.mutable_planar()->mutable_cad_model()->set_format(rv1::MESH_FORMAT_CAO);
+    r.mutable_planar()->mutable_cad_model()->set_data(testing_server::kTeaboxCao);
+  });
   add("no source", [](auto& r) { r.clear_planar(); });
 
   for (const BadLearn& c : cases) {

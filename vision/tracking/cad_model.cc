@@ -365,4 +365,66 @@ std::vector<std::array<int, 2>> CadEdges(const CadModel& model) {
   return edges;
 }
 
+namespace {
+
+// Twice the area times the unit normal by the right-hand rule (Newell's method): robust for
+// polygons that are not exactly planar.
+Eigen::Vector3d AreaNormal(const std::vector<Eigen::Vector3d>& polygon) {
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < polygon.size(); ++i) {
+    n += polygon[i].cross(polygon[(i + 1) % polygon.size()]);
+  }
+  return n;
+}
+
+}  // namespace
+
+absl::Status CheckPictureOnFace(const CadModel& model,
+                                const std::array<Eigen::Vector2d, 4>& image_points,
+                                const std::array<Eigen::Vector3d, 4>& cad_points) {
+  if (model.faces.empty()) return absl::OkStatus();
+  // Seen from the viewer, the CAD points turn as the image points do. With y down, a positive
+  // shoelace sum turns clockwise on the screen, and a polygon turning clockwise to its viewer has
+  // its right-hand normal pointing away from them.
+  double shoelace = 0;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d& p = image_points[i];
+    const Eigen::Vector2d& q = image_points[(i + 1) % 4];
+    shoelace += p.x() * q.y() - q.x() * p.y();
+  }
+  const std::vector<Eigen::Vector3d> cad(cad_points.begin(), cad_points.end());
+  const Eigen::Vector3d towards_viewer = (shoelace > 0 ? -1.0 : 1.0) * AreaNormal(cad).normalized();
+  double extent = 0;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < i; ++j) extent = std::max(extent, (cad[i] - cad[j]).norm());
+  }
+  int back = -1;
+  for (size_t f = 0; f < model.faces.size(); ++f) {
+    std::vector<Eigen::Vector3d> polygon;
+    for (int v : model.faces[f]) polygon.push_back(model.points[v]);
+    const Eigen::Vector3d n = AreaNormal(polygon);
+    if (!(n.norm() > 0)) continue;
+    const Eigen::Vector3d unit = n.normalized();
+    bool on_plane = true;
+    for (const Eigen::Vector3d& x : cad) {
+      on_plane = on_plane && std::abs(unit.dot(x - polygon.front())) <= 0.01 * extent;
+    }
+    if (!on_plane) continue;
+    if (unit.dot(towards_viewer) > 0) return absl::OkStatus();
+    back = static_cast<int>(f);
+  }
+  if (back < 0) {
+    return absl::InvalidArgumentError(
+        "the 4 CAD points of the picture lie on no face of the CAD model (within 1 % of their "
+        "extent): the tracker follows the picture's object by the model's faces");
+  }
+  std::string vertices;
+  for (int v : model.faces[back]) absl::StrAppend(&vertices, vertices.empty() ? "" : " ", v);
+  return absl::InvalidArgumentError(absl::StrCat(
+      "the picture shows the back of CAD face ", back, " (vertices ", vertices,
+      "): its outward normal (right-hand rule on its vertex order) points into the picture, so "
+      "the tracker would cull it; list that face's vertices the other way round in the model, or "
+      "check the order of the image and CAD points"));
+}
+
 }  // namespace vision

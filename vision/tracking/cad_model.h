@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
 namespace vision {
@@ -39,6 +40,17 @@ absl::StatusOr<CadModel> ParseCao(std::string_view text, const CaoLimits& limits
 
 // Unique undirected edges of every face plus the free lines, as vertex index pairs (smaller first).
 std::vector<std::array<int, 2>> CadEdges(const CadModel& model);
+
+// Whether a picture tied to `model` by 4 of its pixels (`image_points`, x right and y down) and the
+// CAD points they show (`cad_points`, in the same order) shows the outside of a face: a face of the
+// model must hold the 4 CAD points (on its plane within 1 % of their extent) with its outward
+// normal (right-hand rule) towards whoever sees the picture. The tracker culls a face turned away,
+// so a picture of its back would be found by recognition and never tracked. OK for a model without
+// faces; INVALID_ARGUMENT, naming the face, otherwise. The points must be finite, 4 coplanar CAD
+// points in general position (as PlanarObjectFrame::Create checks).
+absl::Status CheckPictureOnFace(const CadModel& model,
+                                const std::array<Eigen::Vector2d, 4>& image_points,
+                                const std::array<Eigen::Vector3d, 4>& cad_points);
 
 }  // namespace vision
 

@@ -179,5 +179,39 @@ TEST(ParseCaoTest, RefusesLinesThatDoNotCloseAFace) {
   ExpectInvalid(points + "1\n0 0\n0\n0\n", "itself");
 }
 
+// The unit cube of kCubeFacesFromPoints: face 0 (z = 0) faces -z, face 1 (z = 1) faces +z. A
+// picture's corners top-left, top-right, bottom-right, bottom-left turn clockwise on the screen.
+TEST(CheckPictureOnFaceTest, AcceptsTheOutsideAndNamesTheFaceSeenFromBehind) {
+  const absl::StatusOr<CadModel> cube = ParseCao(Cube("0\n", kCubeFacesFromPoints));
+  ASSERT_TRUE(cube.ok()) << cube.status();
+  const std::array<Eigen::Vector2d, 4> picture = {
+      Eigen::Vector2d(0, 0), Eigen::Vector2d(100, 0), Eigen::Vector2d(100, 80),
+      Eigen::Vector2d(0, 80)};
+  // Seen from z < 0 with x to the right, y runs down the picture: the outside of face 0.
+  const std::array<Eigen::Vector3d, 4> bottom = {
+      Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 1, 0),
+      Eigen::Vector3d(0, 1, 0)};
+  EXPECT_TRUE(CheckPictureOnFace(*cube, picture, bottom).ok());
+  // The same corners at z = 1 are face 1's inside.
+  std::array<Eigen::Vector3d, 4> top = bottom;
+  for (Eigen::Vector3d& p : top) p.z() = 1;
+  const absl::Status back = CheckPictureOnFace(*cube, picture, top);
+  EXPECT_EQ(back.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(back.message().find("back of CAD face 1 (vertices 4 5 6 7)"), std::string::npos)
+      << back.message();
+  // Mirrored (x and y swapped), they are its outside.
+  std::array<Eigen::Vector3d, 4> top_mirrored = top;
+  for (Eigen::Vector3d& p : top_mirrored) std::swap(p.x(), p.y());
+  EXPECT_TRUE(CheckPictureOnFace(*cube, picture, top_mirrored).ok());
+  // A part of a face (a label on it) is on the face; the cube's middle is on none.
+  std::array<Eigen::Vector3d, 4> label = bottom, middle = bottom;
+  for (Eigen::Vector3d& p : label) p = Eigen::Vector3d(0.25 + 0.5 * p.x(), 0.25 + 0.5 * p.y(), 0);
+  for (Eigen::Vector3d& p : middle) p.z() = 0.5;
+  EXPECT_TRUE(CheckPictureOnFace(*cube, picture, label).ok());
+  EXPECT_EQ(CheckPictureOnFace(*cube, picture, middle).code(), absl::StatusCode::kInvalidArgument);
+  // A model of lines alone has no face to test.
+  EXPECT_TRUE(CheckPictureOnFace(CadModel{cube->points, {}, {{0, 1}}}, picture, top).ok());
+}
+
 }  // namespace
 }  // namespace vision
