@@ -211,8 +211,8 @@ int SearchEdge(const cv::Mat& img, const Eigen::Vector2d& p, const Eigen::Vector
                 after = sign * gradient[base + k + 1];
     if (!(v > 0) || v < min_gradient || v < before || v <= after) continue;
     int at = found;
-    while (at > 0 && (v > hits[at - 1].strength ||
-                      (v == hits[at - 1].strength && std::abs(k) < std::abs(hits[at - 1].offset)))) {
+    while (at > 0 && (v > hits[at - 1].strength || (v == hits[at - 1].strength &&
+                                                    std::abs(k) < std::abs(hits[at - 1].offset)))) {
       --at;
     }
     if (at >= hypotheses) continue;
@@ -255,14 +255,14 @@ absl::Status CheckOptions(const EdgeTrackerOptions& o) {
   if (!(o.control_point_spacing_px >= 1) || !std::isfinite(o.control_point_spacing_px) ||
       o.search_range_px < 1 || o.search_range_px > kMaxSearchRange || o.pyramid_levels < 1 ||
       o.pyramid_levels > kMaxLevels || o.iterations < 1 || o.refine_search_px < 0 ||
-      o.edge_hypotheses < 1 || o.edge_hypotheses > kMaxHypotheses ||
-      o.refine_search_px > kMaxSearchRange || !(o.min_gradient >= 0) ||
+      o.refine_search_px > kMaxSearchRange || o.edge_hypotheses < 1 ||
+      o.edge_hypotheses > kMaxHypotheses || !(o.min_gradient >= 0) ||
       !(o.tukey_c > 0) || !(o.min_matched_fraction >= 0) || !(o.near_plane_m > 0) ||
       o.border_px < 0 || !(o.min_surface_agreement >= 0 && o.min_surface_agreement <= 1)) {
     return absl::InvalidArgumentError(
         "edge tracker options out of range: spacing >= 1 px, search range 1..64 px, 1..4 "
-        "pyramid levels, >= 1 iteration, refine search 0..64 px, 1..4 edge hypotheses, min gradient >= 0, Tukey c > 0, "
-        "near plane > 0, border >= 0, surface agreement in [0, 1]");
+        "pyramid levels, >= 1 iteration, refine search 0..64 px, 1..4 edge hypotheses, min "
+        "gradient >= 0, Tukey c > 0, near plane > 0, border >= 0, surface agreement in [0, 1]");
   }
   return absl::OkStatus();
 }
