@@ -602,13 +602,22 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
   Progress(contour ? absl::StrCat("following what moves through ", path, "...")
                    : absl::StrCat("tracking object ", *id, " through ", path, "..."));
   std::unique_ptr<client::TrackStreamCall> call = session.client.OpenTrackStream();
-  int sent = 0, tracked = 0;
-  for (rv1::TrackRequest request = first;; request = rv1::TrackRequest()) {
+  int read = 0, sent = 0, tracked = 0, skipped = 0;
+  while (true) {
     absl::StatusOr<std::optional<rv1::Image>> frame = (*frames)->Next();
+    ++read;  // the frame's number: its place in the video or the folder
+    if (absl::IsInvalidArgument(frame.status())) {
+      // One unreadable picture of a recording is not the end of it: named, skipped, and the exit
+      // status says so.
+      ++skipped;
+      std::fprintf(stderr, "recog: skipped %s\n", std::string(frame.status().message()).c_str());
+      continue;
+    }
     if (!frame.ok()) return Failed(frame.status());
     if (!frame->has_value()) break;
+    rv1::TrackRequest request = sent++ == 0 ? first : rv1::TrackRequest();
     *request.mutable_frame() = **std::move(frame);
-    request.set_frame_id(static_cast<uint64_t>(++sent));
+    request.set_frame_id(static_cast<uint64_t>(read));
     absl::StatusOr<rv1::TrackResponse> answer = call->Send(request);
     if (!answer.ok()) return Failed(answer.status());
     if (answer->tracked()) ++tracked;
@@ -639,8 +648,12 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
   }
   if (absl::Status s = call->Finish(); !s.ok()) return Failed(s);
   if (sent == 0) return Failed(absl::InvalidArgumentError(absl::StrCat(path, ": no frames")));
-  if (!session.json) std::printf("%d frames, %d tracked\n", sent, tracked);
-  return 0;
+  if (!session.json) {
+    std::printf("%d frames, %d tracked", sent, tracked);
+    if (skipped > 0) std::printf(", %d skipped (pictures that do not decode)", skipped);
+    std::printf("\n");
+  }
+  return skipped > 0 ? 1 : 0;
 }
 
 // --board COLSxROWS --square M or --apriltag SIZE [--tag-id N]; a usage problem otherwise.

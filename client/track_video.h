@@ -22,8 +22,9 @@ class FrameSource {
   static absl::StatusOr<std::unique_ptr<FrameSource>> Open(const std::string& path);
   ~FrameSource();
 
-  // The next frame as a raw GRAY8 image message; nullopt at the end. INVALID_ARGUMENT for a
-  // picture of the folder that does not decode.
+  // The next frame as a raw GRAY8 image message; nullopt at the end. INVALID_ARGUMENT, naming
+  // the file, for a picture of the folder that does not decode (the next call goes on with the
+  // picture after it).
   absl::StatusOr<std::optional<recognition::v1::Image>> Next();
 
   // Writes the frame Next returned last, with `answer`'s contour, state and quality drawn, to

@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "bench/views_scenes.h"
 #include "tests/server/test_server.h"
@@ -374,6 +375,25 @@ TEST_F(RecogCliTest, TrackContourFollowsWhatMoves) {
   EXPECT_NE(run.out.find("tracking"), std::string::npos);
   EXPECT_NE(run.out.find("region"), std::string::npos);
   EXPECT_GT(std::filesystem::file_size(out), 10000u);
+}
+
+// A folder of recorded frames with one picture that does not decode: that one is named and
+// skipped, the others are answered, and the exit status says a frame was lost.
+TEST_F(RecogCliTest, TrackSkipsAPictureThatDoesNotDecode) {
+  std::filesystem::create_directories(dir_ / "frames");
+  for (int i = 1; i <= 3; ++i) {
+    WriteFile(absl::StrCat("frames/", i, ".png"),
+              i == 2 ? std::string("not a png")
+                     : testing_server::EncodePng(testing_server::TexturedImage(320, 240, 7)));
+  }
+  const Outcome run = Recog(Server() + " track --contour " + (dir_ / "frames").string());
+  EXPECT_EQ(run.exit_code, 1) << run.err;
+  EXPECT_NE(run.err.find("skipped"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("2.png"), std::string::npos) << run.err;
+  EXPECT_NE(run.out.find("frame 1 "), std::string::npos) << run.out;
+  EXPECT_EQ(run.out.find("frame 2 "), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("frame 3 "), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("2 frames, 0 tracked, 1 skipped"), std::string::npos) << run.out;
 }
 
 // Denzler et al.'s statistical models through the CLI: learned from a folder of posed pictures,
