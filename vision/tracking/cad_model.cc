@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "absl/strings/str_cat.h"
+#include "vision/tracking/model_view.h"
 
 namespace vision {
 namespace {
@@ -365,20 +366,6 @@ std::vector<std::array<int, 2>> CadEdges(const CadModel& model) {
   return edges;
 }
 
-namespace {
-
-// Twice the area times the unit normal by the right-hand rule (Newell's method): robust for
-// polygons that are not exactly planar.
-Eigen::Vector3d AreaNormal(const std::vector<Eigen::Vector3d>& polygon) {
-  Eigen::Vector3d n = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < polygon.size(); ++i) {
-    n += polygon[i].cross(polygon[(i + 1) % polygon.size()]);
-  }
-  return n;
-}
-
-}  // namespace
-
 absl::Status CheckPictureOnFace(const CadModel& model,
                                 const std::array<Eigen::Vector2d, 4>& image_points,
                                 const std::array<Eigen::Vector3d, 4>& cad_points) {
@@ -392,25 +379,22 @@ absl::Status CheckPictureOnFace(const CadModel& model,
     const Eigen::Vector2d& q = image_points[(i + 1) % 4];
     shoelace += p.x() * q.y() - q.x() * p.y();
   }
-  const std::vector<Eigen::Vector3d> cad(cad_points.begin(), cad_points.end());
-  const Eigen::Vector3d towards_viewer = (shoelace > 0 ? -1.0 : 1.0) * AreaNormal(cad).normalized();
+  Eigen::Vector3d newell = Eigen::Vector3d::Zero();  // twice the vector area, right-hand rule
   double extent = 0;
   for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < i; ++j) extent = std::max(extent, (cad[i] - cad[j]).norm());
+    newell += cad_points[i].cross(cad_points[(i + 1) % 4]);
+    for (int j = 0; j < i; ++j) extent = std::max(extent, (cad_points[i] - cad_points[j]).norm());
   }
+  const Eigen::Vector3d towards_viewer = (shoelace > 0 ? -1.0 : 1.0) * newell.normalized();
+  const std::vector<tracking_internal::Face> faces = tracking_internal::BuildGeometry(model).faces;
   int back = -1;
-  for (size_t f = 0; f < model.faces.size(); ++f) {
-    std::vector<Eigen::Vector3d> polygon;
-    for (int v : model.faces[f]) polygon.push_back(model.points[v]);
-    const Eigen::Vector3d n = AreaNormal(polygon);
-    if (!(n.norm() > 0)) continue;
-    const Eigen::Vector3d unit = n.normalized();
+  for (size_t f = 0; f < faces.size(); ++f) {
     bool on_plane = true;
-    for (const Eigen::Vector3d& x : cad) {
-      on_plane = on_plane && std::abs(unit.dot(x - polygon.front())) <= 0.01 * extent;
+    for (const Eigen::Vector3d& x : cad_points) {
+      on_plane = on_plane && std::abs(faces[f].normal.dot(x) - faces[f].offset) <= 0.01 * extent;
     }
     if (!on_plane) continue;
-    if (unit.dot(towards_viewer) > 0) return absl::OkStatus();
+    if (faces[f].normal.dot(towards_viewer) > 0) return absl::OkStatus();
     back = static_cast<int>(f);
   }
   if (back < 0) {

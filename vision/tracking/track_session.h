@@ -115,9 +115,10 @@ class TrackSession {
   absl::StatusOr<TrackStep> CatchUp(const std::optional<SE3>& found, const cv::Mat& gray,
                                     const StopRequested& stop);
   // The one rule for a tried detection `detected` (its step, from one of the three above): it
-  // replaces `step` when it tracks and `step` does not, or when it matches more of the model; its
-  // tracker then becomes the session's, and one that starts tracking is confirmed on the next
-  // frames. Otherwise `step` only notes that a detection was used.
+  // replaces `step` when it tracks and `step` does not (and its fit is within
+  // max_acquisition_residual_px), or when it matches more of the model; its tracker then becomes
+  // the session's, and one that starts tracking is confirmed on the next frames. Otherwise `step`
+  // only notes that a detection was used.
   void TakeDetection(TrackStep detected, TrackStep& step);
   // The state of a frame that is not tracked.
   TrackState Untracked() const;
