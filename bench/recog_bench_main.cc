@@ -34,6 +34,7 @@ constexpr std::string_view kUsage =
     "       recog-bench ppf --model F --scene F --gt F [--units mm|m] [--json FILE]\n"
     "       recog-bench track [--json FILE] [--dataset DIR]... [--shared-data DIR] [--quick]\n"
     "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
+    "                         [--frame-step N] [--extra-levels-after-drop N]\n"
     "                         [--seed N]\n"
     "       recog-bench handeye [--json FILE] [--shared-data DIR] [--trials N]\n"
     "       recog-bench snake [--json FILE] [--quick] [--shared-data DIR] [--picture FILE]\n"
@@ -82,7 +83,10 @@ constexpr std::string_view kUsage =
     "                      writes the image centre in pixel-corner coordinates)\n"
     "  --quick             40 rendered frames a condition, 200 streamed frames\n"
     "  --no-synthetic / --no-stream  skip those parts\n"
-    "  --seed N            of the rendered sequences (default 1, the test seed; 2-4 tune)\n"
+    "  --seed N            of the rendered sequences (default 1, the test seed; 2-5 tune)\n"
+    "  --frame-step N      every Nth frame to the trackers, those between dropped (a stream\n"
+    "                      behind its camera; ours is told how many, rapid is not)\n"
+    "  --extra-levels-after-drop N  ours' TrackSessionOptions field of that name\n"
     "\n"
     "ppf: our shape recogniser (RecognizeShape, default options) and OpenCV's\n"
     "PPF3DDetector(0.05, 0.05) + match(1/40, 0.05) + ICP(100, 0.005, 2.5, 8) on its top 2\n"
@@ -301,13 +305,18 @@ int RunTrack(const std::vector<std::string_view>& args) {
     } else if (a == "--no-stream") {
       stream = false;
     } else if (a == "--json" || a == "--dataset" || a == "--shared-data" ||
-               a == "--principal-point-offset" || a == "--seed") {
+               a == "--principal-point-offset" || a == "--seed" || a == "--frame-step" ||
+               a == "--extra-levels-after-drop") {
       if (i + 1 >= args.size()) return Usage(std::string(a) + " needs a value");
       const std::string v(args[++i]);
       if (a == "--json") json_path = v;
       if (a == "--dataset") options.datasets.push_back(v);
       if (a == "--shared-data") shared = v;
       if (a == "--seed") options.synthetic_seed = std::atoi(v.c_str());
+      if (a == "--frame-step") options.frame_step = std::atoi(v.c_str());
+      if (a == "--extra-levels-after-drop") {
+        options.extra_levels_after_drop = std::atoi(v.c_str());
+      }
       if (a == "--principal-point-offset") {
         char* end = nullptr;
         options.principal_point_offset_px = std::strtod(v.c_str(), &end);

@@ -59,6 +59,7 @@ struct Sequence {
   std::array<Eigen::Vector3d, 4> face_points;
   std::vector<bool> visible;  // empty: always
   std::string cao_path;       // datasets: the model file, for learning through the service
+  int frames_dropped_between = 0;  // of the recorded frames, before each frame after the first
 };
 
 // The planar model and catalogue of a sequence's face, and the detector the session uses.
@@ -200,6 +201,22 @@ absl::StatusOr<Sequence> Rendered(TrackCondition condition, int seed, bool quick
   return s;
 }
 
+// Keeps every `step`-th frame of `s` (the first among them), the ones between dropped.
+void DropFrames(int step, Sequence& s) {
+  if (step <= 1) return;
+  size_t kept = 0;
+  for (size_t i = 0; i < s.frames.size(); i += step, ++kept) {
+    s.frames[kept] = s.frames[i];
+    s.gt[kept] = s.gt[i];
+    if (!s.visible.empty()) s.visible[kept] = s.visible[i];
+  }
+  s.frames.resize(kept);
+  s.gt.resize(kept);
+  if (!s.visible.empty()) s.visible.resize(kept);
+  s.frames_dropped_between = step - 1;
+  s.name = absl::StrCat(s.name, "_every_", step);
+}
+
 double CornerError(const Sequence& s, const vision::SE3& estimate, const vision::SE3& truth) {
   double sum = 0;
   for (const Eigen::Vector3d& p : s.model.points) {
@@ -243,15 +260,17 @@ void Finish(TrackFigures& f, double ms_sum, int timed) {
 
 // Our session over the sequence: from `initial`, or from the recogniser's pose when nullopt.
 TrackFigures RunOurs(const Sequence& s, const FaceDetector& detector,
-                     std::optional<vision::SE3> initial) {
+                     std::optional<vision::SE3> initial,
+                     const vision::TrackSessionOptions& options) {
   vision::TrackSession session(vision::EdgeTracker(s.model, *s.camera),
-                               detector.Detector(*s.camera), initial);
+                               detector.Detector(*s.camera), initial, options);
   TrackFigures f;
   double ms = 0;
   int timed = 0;
   for (size_t i = 0; i < s.frames.size(); ++i) {
     const Clock::time_point start = Clock::now();
-    absl::StatusOr<vision::TrackStep> step = session.Step(s.frames[i]);
+    absl::StatusOr<vision::TrackStep> step =
+        session.Step(s.frames[i], {}, i > 0 ? s.frames_dropped_between : 0);
     const double elapsed = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
     const bool tracked = step.ok() && step->state == vision::TrackState::kTracking;
     if (step.ok() && step->detected) {
@@ -307,7 +326,9 @@ TrackFigures RunRapid(const Sequence& s, const RapidOptions& options) {
   return f;
 }
 
-absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream& progress) {
+absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s,
+                                                const vision::TrackSessionOptions& options,
+                                                std::ostream& progress) {
   absl::StatusOr<FaceDetector> detector = LearnFace(s);
   if (!detector.ok()) return detector.status();
   TrackSequenceResult result;
@@ -331,9 +352,9 @@ absl::StatusOr<TrackSequenceResult> RunSequence(const Sequence& s, std::ostream&
                          &result.aligned_translation_error_mm);
     }
   }
-  result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0]);
+  result.pipelines["ours"] = RunOurs(s, *detector, s.gt[0], options);
   RecordOcclusion(s, result.pipelines["ours"], result);
-  result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt);
+  result.pipelines["ours_from_recognition"] = RunOurs(s, *detector, std::nullopt, options);
   result.pipelines["rapid"] = RunRapid(s, RapidOptions{});
   // The settings of OpenCV's Python sample (track_marker.py): 40 lines of radius 10.
   result.pipelines["rapid_sample"] =
@@ -381,12 +402,18 @@ void FiguresJson(JsonWriter& json, const TrackFigures& f) {
 
 absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
                                                std::ostream& progress) {
+  if (options.frame_step < 1) return absl::InvalidArgumentError("the frame step must be >= 1");
+  vision::TrackSessionOptions session;
+  if (options.extra_levels_after_drop.has_value()) {
+    session.extra_levels_after_drop = *options.extra_levels_after_drop;
+  }
   cv::setNumThreads(1);  // one thread for every pipeline
   TrackBenchResult out;
   for (const std::string& dir : options.datasets) {
     absl::StatusOr<Sequence> s = FromDataset(dir, options.principal_point_offset_px);
     if (!s.ok()) return s.status();
-    absl::StatusOr<TrackSequenceResult> r = RunSequence(*s, progress);
+    DropFrames(options.frame_step, *s);
+    absl::StatusOr<TrackSequenceResult> r = RunSequence(*s, session, progress);
     if (!r.ok()) return r.status();
     out.sequences.push_back(*std::move(r));
   }
@@ -394,7 +421,8 @@ absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
     for (TrackCondition condition : kAllTrackConditions) {
       absl::StatusOr<Sequence> s = Rendered(condition, options.synthetic_seed, options.quick);
       if (!s.ok()) return s.status();
-      absl::StatusOr<TrackSequenceResult> r = RunSequence(*s, progress);
+      DropFrames(options.frame_step, *s);
+      absl::StatusOr<TrackSequenceResult> r = RunSequence(*s, session, progress);
       if (!r.ok()) return r.status();
       out.sequences.push_back(*std::move(r));
     }

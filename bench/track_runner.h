@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -23,6 +24,11 @@ struct TrackBenchOptions {
   bool synthetic = true;  // also the rendered sequences (every TrackCondition)
   int synthetic_seed = 1;
   bool quick = false;     // fewer rendered frames
+  // Every frame_step-th frame of each sequence goes to the trackers and the ones between are
+  // dropped (a stream that falls behind its camera); ours is told how many, rapid is not. >= 1.
+  int frame_step = 1;
+  // TrackSessionOptions::extra_levels_after_drop for ours; nullopt: the session's default.
+  std::optional<int> extra_levels_after_drop;
 };
 
 // Errors of one pipeline over one sequence (frames with ground truth).

@@ -27,8 +27,9 @@ class ContourFrameTracker final : public FrameTracker {
  public:
   explicit ContourFrameTracker(int64_t max_image_pixels) : max_image_pixels_(max_image_pixels) {}
 
-  absl::Status Track(const rv1::Image& frame, const vision::StopRequested& stop,
-                     rv1::TrackResponse& response) override {
+  // The snake's search follows the contour's own motion; drops do not change it.
+  absl::Status Track(const rv1::Image& frame, int /*frames_dropped*/,
+                     const vision::StopRequested& stop, rv1::TrackResponse& response) override {
     absl::StatusOr<cv::Mat> gray = GrayFromProto(frame, "frame", max_image_pixels_);
     if (!gray.ok()) return gray.status();
     absl::StatusOr<vision::ContourStep> step = tracker_.Step(*gray, stop);

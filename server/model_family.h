@@ -49,10 +49,12 @@ class FrameTracker {
   virtual ~FrameTracker() = default;
 
   // Tracks the object in `frame`, filling `response`'s state, pose, contour, quality,
-  // residual_px and detected. INVALID_ARGUMENT for a frame that cannot be used (unreadable, or not
-  // the size of the stream's first frame): the stream reports it and goes on; CANCELLED when `stop`
-  // asks; other errors end the stream.
-  virtual absl::Status Track(const recognition::v1::Image& frame, const vision::StopRequested& stop,
+  // residual_px and detected; `frames_dropped` of the stream came since the last frame given and
+  // were dropped (the object may have moved farther). INVALID_ARGUMENT for a frame that cannot be
+  // used (unreadable, or not the size of the stream's first frame): the stream reports it and
+  // goes on; CANCELLED when `stop` asks; other errors end the stream.
+  virtual absl::Status Track(const recognition::v1::Image& frame, int frames_dropped,
+                             const vision::StopRequested& stop,
                              recognition::v1::TrackResponse& response) = 0;
 };
 

@@ -47,8 +47,8 @@ class PlanarFrameTracker final : public FrameTracker {
         max_image_pixels_(max_image_pixels),
         admit_(std::move(admit)) {}
 
-  absl::Status Track(const rv1::Image& frame, const vision::StopRequested& stop,
-                     rv1::TrackResponse& response) override {
+  absl::Status Track(const rv1::Image& frame, int frames_dropped,
+                     const vision::StopRequested& stop, rv1::TrackResponse& response) override {
     absl::StatusOr<cv::Mat> gray = GrayFromProto(frame, "frame", max_image_pixels_);
     if (!gray.ok()) return gray.status();
     if (!session_.has_value()) {
@@ -58,7 +58,7 @@ class PlanarFrameTracker final : public FrameTracker {
                                                      "; this stream's frames are ", width_, "x",
                                                      height_));
     }
-    absl::StatusOr<vision::TrackStep> step = session_->Step(*gray, stop);
+    absl::StatusOr<vision::TrackStep> step = session_->Step(*gray, stop, frames_dropped);
     if (!step.ok()) return step.status();
     response.set_state(StateToProto(step->state));
     response.set_tracked(step->state == vision::TrackState::kTracking);

@@ -1,5 +1,6 @@
 #include "server/track_stream.h"
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -17,9 +18,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Counts of dropped frames saturate here (a flood of years would overflow an int).
+constexpr int kMaxCounted = 1 << 30;
+
 struct Arrival {
   rv1::TrackRequest request;
   Clock::time_point at;
+  int dropped_before = 0;  // frames replaced in the slot since the last one taken
 };
 
 // One slot: the latest frame not yet taken.
@@ -27,8 +32,12 @@ class LatestFrame {
  public:
   void Put(rv1::TrackRequest request) {
     std::lock_guard<std::mutex> lock(mu_);
-    if (slot_.has_value()) ++dropped_;
-    slot_ = Arrival{std::move(request), Clock::now()};
+    int dropped_before = 0;
+    if (slot_.has_value()) {
+      ++dropped_;
+      dropped_before = std::min(slot_->dropped_before + 1, kMaxCounted);
+    }
+    slot_ = Arrival{std::move(request), Clock::now(), dropped_before};
     ready_.notify_one();
   }
 
@@ -73,10 +82,14 @@ void FrameError(rv1::TrackResponse& response, absl::string_view message) {
 // Tracks frames until the mailbox closes, `stop` asks or something fails.
 absl::Status Loop(grpc::ServerContext& context, TrackServerStream& stream, LatestFrame& frames,
                   FrameTracker& tracker, AdmissionGate& gate, const vision::StopRequested& stop) {
+  // Frames since the last one the tracker used: dropped, or answered with a frame error.
+  int untracked = 0;
   while (true) {
     std::optional<Arrival> next = frames.Take(stop);
     if (stop && stop()) return absl::CancelledError("stream stopped");
     if (!next.has_value()) return absl::OkStatus();
+    untracked = std::min(untracked + next->dropped_before, kMaxCounted);
+    bool used = false;
     const rv1::TrackRequest& request = next->request;
     rv1::TrackResponse response;
     response.set_frame_id(request.frame_id());
@@ -89,14 +102,17 @@ absl::Status Loop(grpc::ServerContext& context, TrackServerStream& stream, Lates
         if (stop && stop()) return absl::CancelledError("stream stopped");
         FrameError(response, ticket.status().message());
       } else {
-        const absl::Status status = tracker.Track(request.frame(), stop, response);
+        const absl::Status status = tracker.Track(request.frame(), untracked, stop, response);
         if (absl::IsInvalidArgument(status)) {
           FrameError(response, status.message());
         } else if (!status.ok()) {
           return status;
+        } else {
+          used = true;
         }
       }
     }
+    untracked = used ? 0 : std::min(untracked + 1, kMaxCounted);
     response.set_dropped_frames(frames.dropped());
     response.set_latency_ms(
         std::chrono::duration<double, std::milli>(Clock::now() - next->at).count());

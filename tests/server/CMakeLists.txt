@@ -13,7 +13,7 @@ recog_add_test(server_end_to_end_test end_to_end_test.cc
 recog_add_test(server_shape_family_test shape_family_test.cc
   LIBS recognition_test_server recognition_vision_shape Eigen3::Eigen)
 recog_add_test(server_track_stream_test track_stream_test.cc
-  LIBS recognition_test_server opencv_imgproc opencv_imgcodecs)
+  LIBS recognition_test_server recognition_vision_tracking opencv_imgproc opencv_imgcodecs)
 recog_add_test(server_hand_eye_calibration_test hand_eye_calibration_test.cc
   LIBS recognition_test_server recog_bench_handeye recognition_vision_calibration gRPC::grpc++)
 recog_add_test(server_views_family_test views_family_test.cc

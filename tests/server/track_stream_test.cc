@@ -15,6 +15,8 @@
 
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
+#include "tests/vision/tracking/rendered_box.h"
+#include "vision/tracking/cad_model.h"
 
 namespace {
 
@@ -206,6 +208,52 @@ TEST_F(TrackStreamTest, TheLatestFrameWinsAndDropsAreCounted) {
   EXPECT_EQ(answers.back().frame_id(), static_cast<uint64_t>(kFrames));
   EXPECT_EQ(answers.size() + answers.back().dropped_frames(), static_cast<size_t>(kFrames));
   EXPECT_GT(answers.back().dropped_frames(), 0u);
+}
+
+// A message without a frame between two frames is a frame the tracker never saw, as a dropped one
+// would be: the teabox moved about 20 px since the last frame it tracked, and the next frame is
+// searched from a coarser level first (vision::TrackSessionOptions::extra_levels_after_drop),
+// which reaches it. Searched at full resolution only, the box is lost there.
+TEST_F(TrackStreamTest, AFrameAfterOneNotTrackedIsSearchedFarther) {
+  absl::StatusOr<vision::CadModel> teabox = vision::ParseCao(testing_server::kTeaboxCao);
+  ASSERT_TRUE(teabox.ok()) << teabox.status();
+  const vision::PinholeCamera camera =
+      *vision::PinholeCamera::Create(700, 700, 320, 240, {}, 640, 480);
+  const vision::SE3 centred(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-0.0825, -0.034, 0.04));
+  const vision::SE3 last = vision::testing_box::LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.5) * centred;
+  const vision::SE3 moved =
+      vision::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.012, -0.006, 0)) * last;
+  ASSERT_GT(vision::testing_box::CornerErrorPx(*teabox, camera, last, moved), 18);
+
+  rv1::TrackRequest first =
+      FrameMessage(1, EncodePng(vision::testing_box::Render(*teabox, camera, last)));
+  first.set_object_id(LearnTrackable());
+  *first.mutable_intrinsics() = Camera700(320, 240);
+  const Eigen::Matrix3d r = last.rotation();
+  for (int i = 0; i < 9; ++i) first.mutable_initial_pose()->add_rotation(r(i / 3, i % 3));
+  for (int i = 0; i < 3; ++i) first.mutable_initial_pose()->add_translation(last.translation()[i]);
+  rv1::TrackRequest no_frame;
+  no_frame.set_frame_id(2);
+  grpc::ClientContext context;
+  auto stream = stub_->TrackStream(&context);
+  std::vector<rv1::TrackResponse> answers;
+  for (const rv1::TrackRequest& request :
+       {first, no_frame,
+        FrameMessage(3, EncodePng(vision::testing_box::Render(*teabox, camera, moved)))}) {
+    ASSERT_TRUE(stream->Write(request));
+    rv1::TrackResponse response;
+    ASSERT_TRUE(stream->Read(&response));
+    answers.push_back(response);
+  }
+  stream->WritesDone();
+  ASSERT_TRUE(stream->Finish().ok());
+  EXPECT_EQ(answers[0].state(), rv1::TRACK_STATE_TRACKING) << answers[0].error();
+  EXPECT_EQ(answers[1].state(), rv1::TRACK_STATE_FRAME_ERROR);
+  ASSERT_EQ(answers[2].state(), rv1::TRACK_STATE_TRACKING) << answers[2].error();
+  const rv1::Pose& pose = answers[2].pose();
+  EXPECT_LT((Eigen::Vector3d(pose.translation(0), pose.translation(1), pose.translation(2)) -
+             moved.translation()).norm(),
+            0.002);
 }
 
 TEST_F(TrackStreamTest, CancellingEndsTheStream) {

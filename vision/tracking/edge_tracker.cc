@@ -475,25 +475,30 @@ absl::StatusOr<int> EdgeTracker::SearchAndFit(const cv::Mat& img, int level, int
 }
 
 absl::StatusOr<EdgeTrackResult> EdgeTracker::Track(const cv::Mat& gray, const SE3& predicted,
-                                                   const StopRequested& stop) {
+                                                   const StopRequested& stop, int extra_levels) {
   if (gray.type() != CV_8UC1 || gray.cols != camera_.width() || gray.rows != camera_.height()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "the edge tracker needs an 8-bit gray image of ", camera_.width(), "x", camera_.height(),
         ", got type ", gray.type(), " of ", gray.cols, "x", gray.rows));
   }
   if (absl::Status s = CheckOptions(options_); !s.ok()) return s;
+  if (extra_levels < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("extra pyramid levels must be >= 0, got ",
+                                                   extra_levels));
+  }
   if (!predicted.Matrix().allFinite()) {
     return absl::InvalidArgumentError("the predicted pose is not finite");
   }
   State& st = *state_;
   const EdgeTrackerOptions& o = options_;
-  for (int level = 1; level < o.pyramid_levels; ++level) {
+  const int levels = std::min(kMaxLevels, o.pyramid_levels + std::min(extra_levels, kMaxLevels));
+  for (int level = 1; level < levels; ++level) {
     cv::pyrDown(level == 1 ? gray : st.pyramid[level - 1], st.pyramid[level]);
   }
 
   SE3 pose = predicted;
   EdgeTrackResult result;
-  for (int level = o.pyramid_levels - 1; level >= 0; --level) {
+  for (int level = levels - 1; level >= 0; --level) {
     absl::StatusOr<int> matched =
         SearchAndFit(level == 0 ? gray : st.pyramid[level], level, o.search_range_px, stop, pose);
     if (!matched.ok()) return matched.status();

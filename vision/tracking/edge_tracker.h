@@ -101,8 +101,11 @@ class EdgeTracker {
   // out of range; CANCELLED when `stop` asks. A lost frame is a result (lost = true, the pose left
   // at `predicted`), not an error. The first frame after construction or Reset accepts either
   // polarity on every edge; later frames expect each edge's polarity of the last frame tracked.
+  // `extra_levels` (>= 0) searches this frame from that many coarser pyramid levels more than
+  // the options' (4 in all at most), each doubling the reach: a frame after dropped ones, where
+  // the object may have moved twice as far.
   absl::StatusOr<EdgeTrackResult> Track(const cv::Mat& gray, const SE3& predicted,
-                                        const StopRequested& stop = {});
+                                        const StopRequested& stop = {}, int extra_levels = 0);
 
   // Forgets the remembered polarities and surface, for a new stream or a pose from re-detection.
   void Reset();

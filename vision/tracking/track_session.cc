@@ -4,6 +4,8 @@
 #include <chrono>
 #include <utility>
 
+#include "absl/strings/str_cat.h"
+
 namespace vision {
 
 TrackSession::TrackSession(EdgeTracker tracker, PoseDetector detector, std::optional<SE3> initial,
@@ -89,7 +91,7 @@ absl::StatusOr<TrackStep> TrackSession::Detect(const cv::Mat& gray, const StopRe
   return TrackDetected(gray, *found, stop);
 }
 
-absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray,
+absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray, int extra_levels,
                                                           const StopRequested& stop) {
   TrackStep step;
   step.state = Untracked();
@@ -97,7 +99,7 @@ absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray,
   const bool started = state_ != TrackState::kTracking;
   const SE3 predicted = options_.constant_velocity && !started ? velocity_ * *pose_ : *pose_;
   if (started) tracker_.Reset();
-  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, predicted, stop);
+  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, predicted, stop, extra_levels);
   if (!tracked.ok()) return tracked.status();
   if (!tracked->lost) step = Tracked(*tracked);
   return step;
@@ -121,7 +123,7 @@ absl::StatusOr<TrackStep> TrackSession::Reacquire(const cv::Mat& gray, const Sto
   return Tracked(*tracked);
 }
 
-absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
+absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray, int extra_levels,
                                                           const StopRequested& stop) {
   if (!pose_.has_value()) {
     absl::StatusOr<TrackStep> step = Reacquire(gray, stop);
@@ -131,7 +133,7 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
     TakeDetection(*std::move(detected), *step);
     return step;
   }
-  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, stop);
+  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, extra_levels, stop);
   if (!step.ok() || step->state != TrackState::kTracking) return step;
   const bool confirming = confirmations_left_ > 0;
   if (confirming) --confirmations_left_;
@@ -144,10 +146,10 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray,
   return step;
 }
 
-absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
+absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray, int extra_levels,
                                                             const StopRequested& stop) {
   absl::StatusOr<TrackStep> step =
-      pose_.has_value() ? TrackFromLastPose(gray, stop) : Reacquire(gray, stop);
+      pose_.has_value() ? TrackFromLastPose(gray, extra_levels, stop) : Reacquire(gray, stop);
   if (!step.ok()) return step;
   const bool ended = background_.valid() &&
                      background_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
@@ -176,11 +178,18 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
   return step;
 }
 
-absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequested& stop) {
+absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequested& stop,
+                                             int frames_dropped) {
+  if (frames_dropped < 0 || options_.extra_levels_after_drop < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frames dropped and extra levels after a drop must be >= 0, got ",
+                     frames_dropped, " and ", options_.extra_levels_after_drop));
+  }
   ++frames_since_detection_;
+  const int extra_levels = frames_dropped > 0 ? options_.extra_levels_after_drop : 0;
   absl::StatusOr<TrackStep> step = options_.background_detection
-                                       ? StepBesideDetection(gray, stop)
-                                       : StepWithDetection(gray, stop);
+                                       ? StepBesideDetection(gray, extra_levels, stop)
+                                       : StepWithDetection(gray, extra_levels, stop);
   if (!step.ok()) return step.status();
   if (step->state == TrackState::kTracking) {
     velocity_ = pose_.has_value() && state_ == TrackState::kTracking

@@ -47,6 +47,11 @@ struct TrackSessionOptions {
   double max_acquisition_residual_px = 1.0;
   // Predict each frame's pose from the last two (constant velocity) instead of the last one.
   bool constant_velocity = false;
+  // A frame after dropped ones (Step's `frames_dropped`) is tracked from this many coarser
+  // pyramid levels more (EdgeTracker::Track's `extra_levels`; each doubles the reach): the object
+  // moved two or more frames' worth since the last one. 0: not. 1 chosen on the tuning seeds 2
+  // to 5 with every other frame dropped (docs/results.md).
+  int extra_levels_after_drop = 1;
   // Run the detector beside the tracking, on a copy of the frame it starts on, instead of inside
   // Step. Step then never waits for it: while it runs, frames are answered at the tracker's speed
   // (tracked from the last pose, or not tracked), and its pose is taken on the first Step after
@@ -84,20 +89,27 @@ class TrackSession {
   TrackSession(const TrackSession&) = delete;
   TrackSession& operator=(const TrackSession&) = delete;
 
-  // Processes the next frame (CV_8UC1, the tracker camera's size). Errors of the tracker or the
-  // detector (a wrong frame size, CANCELLED) leave the session as it was; a background
-  // detection's error is returned by the Step after it ends.
-  absl::StatusOr<TrackStep> Step(const cv::Mat& gray, const StopRequested& stop = {});
+  // Processes the next frame (CV_8UC1, the tracker camera's size); `frames_dropped` (>= 0) of
+  // the stream came between the last Step's frame and this one and were not given to the session.
+  // Errors of the tracker or the detector (a wrong frame size, CANCELLED) leave the session as it
+  // was; a background detection's error is returned by the Step after it ends.
+  absl::StatusOr<TrackStep> Step(const cv::Mat& gray, const StopRequested& stop = {},
+                                 int frames_dropped = 0);
 
   TrackState state() const { return state_; }
   const EdgeTracker& tracker() const { return tracker_; }
 
  private:
   // The frame's step with the detector run inside it, or beside the tracking.
-  absl::StatusOr<TrackStep> StepWithDetection(const cv::Mat& gray, const StopRequested& stop);
-  absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, const StopRequested& stop);
-  // Tracks `gray` from the last pose (the state when it fails or there is none).
-  absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, const StopRequested& stop);
+  // `extra_levels` as TrackFromLastPose's.
+  absl::StatusOr<TrackStep> StepWithDetection(const cv::Mat& gray, int extra_levels,
+                                              const StopRequested& stop);
+  absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, int extra_levels,
+                                                const StopRequested& stop);
+  // Tracks `gray` from the last pose (the state when it fails or there is none), from
+  // `extra_levels` coarser pyramid levels more than the tracker's options.
+  absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, int extra_levels,
+                                              const StopRequested& stop);
   // While lost: tracks `gray` from the pose held before the loss, with the surface recorded
   // before it, taken only when that surface is seen again (an object the occluder uncovers
   // where it was).

@@ -147,6 +147,30 @@ TEST(EdgeTrackerTest, TheRefiningSearchBringsAFarPoseOntoTheOutline) {
   }
 }
 
+// A box that moved about 20 px since the last frame (a dropped frame between them) is beyond the
+// reach of the search at full resolution (12 px and the refining 4) and within that of one coarser
+// level first.
+TEST(EdgeTrackerTest, AnExtraPyramidLevelReachesTwiceAsFar) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 last = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const SE3 moved = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.014, -0.007, 0)) * last;
+  for (const int extra : {0, 1}) {
+    EdgeTracker tracker(box, camera);
+    ASSERT_TRUE(tracker.Track(Render(box, camera, last), last).ok());
+    ASSERT_GT(CornerErrorPx(box, camera, last, moved), 20);
+    absl::StatusOr<EdgeTrackResult> result =
+        tracker.Track(Render(box, camera, moved), last, {}, extra);
+    ASSERT_TRUE(result.ok()) << result.status();
+    if (extra == 0) {
+      EXPECT_TRUE(result->lost);
+    } else {
+      ASSERT_FALSE(result->lost);
+      EXPECT_LT(CornerErrorPx(box, camera, result->pose, moved), 0.5);
+    }
+  }
+}
+
 // The face seen most nearly face-on printed with a strong-contrast panel 25 % inside its outline,
 // as packaging often is: along the normals of its edges the panel's edge is the strongest. A fresh
 // tracker 2 px off fits the outline when it keeps the two strongest edges and fits the nearer;
@@ -206,6 +230,7 @@ TEST(EdgeTrackerTest, RefusesWrongImagesAndOptions) {
     EXPECT_EQ(tracker.Track(img, pose).status().code(), absl::StatusCode::kInvalidArgument);
   }
   const cv::Mat img(kHeight, kWidth, CV_8UC1, cv::Scalar(0));
+  EXPECT_EQ(tracker.Track(img, pose, {}, -1).status().code(), absl::StatusCode::kInvalidArgument);
   for (auto change : std::vector<void (*)(EdgeTrackerOptions&)>{
            [](EdgeTrackerOptions& o) { o.search_range_px = 0; },
            [](EdgeTrackerOptions& o) { o.search_range_px = 65; },

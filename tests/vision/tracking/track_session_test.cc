@@ -5,6 +5,7 @@
 #include <future>
 #include <optional>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -195,6 +196,36 @@ TEST(TrackSessionTest, WithoutConfirmationTheDetectorRunsOnce) {
     EXPECT_EQ(step->state, TrackState::kTracking);
   }
   EXPECT_EQ(detector.calls, 1);
+}
+
+// A frame after a dropped one, the box 21 px from where it was, is tracked from a coarser level
+// first when the session is told of the drop (and extra_levels_after_drop is on); otherwise it is
+// lost. The detector finds nothing, so only the tracker can hold the box.
+TEST(TrackSessionTest, AFrameAfterADropIsSearchedFarther) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 last = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  const SE3 moved = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.014, -0.007, 0)) * last;
+  TrackSessionOptions not_used;
+  not_used.extra_levels_after_drop = 0;
+  for (const auto& [dropped, options] : std::vector<std::pair<int, TrackSessionOptions>>{
+           {0, {}}, {1, not_used}, {1, {}}}) {
+    ScriptedDetector nothing{{std::nullopt}};
+    TrackSession session(EdgeTracker(box, camera), nothing.AsDetector(), last, options);
+    ASSERT_EQ(session.Step(Render(box, camera, last))->state, TrackState::kTracking);
+    absl::StatusOr<TrackStep> step = session.Step(Render(box, camera, moved), {}, dropped);
+    ASSERT_TRUE(step.ok()) << step.status();
+    if (dropped == 1 && options.extra_levels_after_drop == 1) {
+      ASSERT_EQ(step->state, TrackState::kTracking);
+      EXPECT_LT(CornerErrorPx(box, camera, step->pose, moved), 0.5);
+    } else {
+      EXPECT_EQ(step->state, TrackState::kLost);
+    }
+  }
+  ScriptedDetector nothing{{std::nullopt}};
+  TrackSession session(EdgeTracker(box, camera), nothing.AsDetector(), last);
+  EXPECT_EQ(session.Step(Render(box, camera, last), {}, -1).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(TrackSessionTest, ABlankFrameLosesTheObjectAndTheNextDetectionFindsIt) {
