@@ -143,6 +143,14 @@ void OursRecognize(benchmark::State& state, const vision::PlanarOptions& options
 
 void BM_OursFeatures(benchmark::State& state) { OursFeatures(state, vision::PlanarOptions{}); }
 void BM_OursRecognize(benchmark::State& state) { OursRecognize(state, vision::PlanarOptions{}); }
+// recog-bench planar --ablation's ours-blobs: blobs beside the corners (a quarter of the corner limit).
+vision::PlanarOptions WithBlobs() {
+  vision::PlanarOptions options;
+  options.blob_share = 0.25;
+  return options;
+}
+void BM_OursBlobsFeatures(benchmark::State& state) { OursFeatures(state, WithBlobs()); }
+void BM_OursBlobsRecognize(benchmark::State& state) { OursRecognize(state, WithBlobs()); }
 void BM_PaperFeatures(benchmark::State& state) { OursFeatures(state, vision::PaperOptions()); }
 void BM_PaperRecognize(benchmark::State& state) { OursRecognize(state, vision::PaperOptions()); }
 
@@ -184,6 +192,8 @@ BENCHMARK(BM_SiftDetectCompute)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftRecognize)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
 BENCHMARK(BM_OursRecognize)->Unit(benchmark::kMillisecond)->UseManualTime();
+BENCHMARK(BM_OursBlobsFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
+BENCHMARK(BM_OursBlobsRecognize)->Unit(benchmark::kMillisecond)->UseManualTime();
 BENCHMARK(BM_PaperFeatures)->Unit(benchmark::kMillisecond)->UseManualTime();
 BENCHMARK(BM_PaperRecognize)->Unit(benchmark::kMillisecond)->UseManualTime();
 
