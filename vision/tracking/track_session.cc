@@ -52,12 +52,16 @@ absl::StatusOr<TrackStep> TrackSession::TrackDetected(const cv::Mat& gray,
 }
 
 absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
-                                                const cv::Mat& gray, const StopRequested& stop) {
+                                                const cv::Mat& gray, int gray_dropped,
+                                                const StopRequested& stop) {
   absl::StatusOr<TrackStep> step = TrackDetected(background_frame_, found, stop);
   for (size_t i = 0; i <= since_background_.size(); ++i) {
     if (!step.ok() || step->state != TrackState::kTracking) break;
-    const cv::Mat& frame = i < since_background_.size() ? since_background_[i] : gray;
-    absl::StatusOr<EdgeTrackResult> tracked = trial_.Track(frame, step->pose, stop);
+    const bool kept = i < since_background_.size();
+    const cv::Mat& frame = kept ? since_background_[i].gray : gray;
+    const int dropped = kept ? since_background_[i].frames_dropped : gray_dropped;
+    absl::StatusOr<EdgeTrackResult> tracked =
+        trial_.Track(frame, step->pose, stop, ExtraLevels(dropped));
     if (!tracked.ok()) return tracked.status();
     if (tracked->lost) {
       step->state = Untracked();
@@ -66,8 +70,6 @@ absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
     }
     step->detected = true;
   }
-  background_frame_.release();
-  since_background_.clear();
   return step;
 }
 
@@ -91,7 +93,11 @@ absl::StatusOr<TrackStep> TrackSession::Detect(const cv::Mat& gray, const StopRe
   return TrackDetected(gray, *found, stop);
 }
 
-absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray, int extra_levels,
+int TrackSession::ExtraLevels(int frames_dropped) const {
+  return frames_dropped > 0 ? options_.extra_levels_after_drop : 0;
+}
+
+absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray, int frames_dropped,
                                                           const StopRequested& stop) {
   TrackStep step;
   step.state = Untracked();
@@ -99,7 +105,8 @@ absl::StatusOr<TrackStep> TrackSession::TrackFromLastPose(const cv::Mat& gray, i
   const bool started = state_ != TrackState::kTracking;
   const SE3 predicted = options_.constant_velocity && !started ? velocity_ * *pose_ : *pose_;
   if (started) tracker_.Reset();
-  absl::StatusOr<EdgeTrackResult> tracked = tracker_.Track(gray, predicted, stop, extra_levels);
+  absl::StatusOr<EdgeTrackResult> tracked =
+      tracker_.Track(gray, predicted, stop, ExtraLevels(frames_dropped));
   if (!tracked.ok()) return tracked.status();
   if (!tracked->lost) step = Tracked(*tracked);
   return step;
@@ -123,7 +130,7 @@ absl::StatusOr<TrackStep> TrackSession::Reacquire(const cv::Mat& gray, const Sto
   return Tracked(*tracked);
 }
 
-absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray, int extra_levels,
+absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray, int frames_dropped,
                                                           const StopRequested& stop) {
   if (!pose_.has_value()) {
     absl::StatusOr<TrackStep> step = Reacquire(gray, stop);
@@ -133,7 +140,7 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray, i
     TakeDetection(*std::move(detected), *step);
     return step;
   }
-  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, extra_levels, stop);
+  absl::StatusOr<TrackStep> step = TrackFromLastPose(gray, frames_dropped, stop);
   if (!step.ok() || step->state != TrackState::kTracking) return step;
   const bool confirming = confirmations_left_ > 0;
   if (confirming) --confirmations_left_;
@@ -146,21 +153,32 @@ absl::StatusOr<TrackStep> TrackSession::StepWithDetection(const cv::Mat& gray, i
   return step;
 }
 
-absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray, int extra_levels,
+absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
+                                                            int frames_dropped,
                                                             const StopRequested& stop) {
   absl::StatusOr<TrackStep> step =
-      pose_.has_value() ? TrackFromLastPose(gray, extra_levels, stop) : Reacquire(gray, stop);
+      pose_.has_value() ? TrackFromLastPose(gray, frames_dropped, stop) : Reacquire(gray, stop);
   if (!step.ok()) return step;
   const bool ended = background_.valid() &&
                      background_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
-  if (background_.valid() && !ended &&
-      since_background_.size() < static_cast<size_t>(std::max(0, options_.catch_up_frames))) {
-    since_background_.push_back(gray.clone());
+  // Counts saturate: a stream can drop frames for ever while a detection runs on a busy core.
+  constexpr int kMaxCounted = 1 << 30;
+  const int not_kept = std::min(not_kept_ + frames_dropped, kMaxCounted);
+  if (background_.valid() && !ended) {
+    if (since_background_.size() < static_cast<size_t>(std::max(0, options_.catch_up_frames))) {
+      since_background_.push_back({gray.clone(), not_kept});
+      not_kept_ = 0;
+    } else {
+      not_kept_ = std::min(not_kept + 1, kMaxCounted);
+    }
   }
   if (ended) {
     absl::StatusOr<std::optional<SE3>> found = background_.get();
-    if (!found.ok()) return found.status();
-    absl::StatusOr<TrackStep> detected = CatchUp(*found, gray, stop);
+    absl::StatusOr<TrackStep> detected =
+        found.ok() ? CatchUp(*found, gray, not_kept, stop) : found.status();
+    background_frame_.release();
+    since_background_.clear();
+    not_kept_ = 0;
     if (!detected.ok()) return detected.status();
     TakeDetection(*std::move(detected), *step);
   }
@@ -186,10 +204,9 @@ absl::StatusOr<TrackStep> TrackSession::Step(const cv::Mat& gray, const StopRequ
                      frames_dropped, " and ", options_.extra_levels_after_drop));
   }
   ++frames_since_detection_;
-  const int extra_levels = frames_dropped > 0 ? options_.extra_levels_after_drop : 0;
   absl::StatusOr<TrackStep> step = options_.background_detection
-                                       ? StepBesideDetection(gray, extra_levels, stop)
-                                       : StepWithDetection(gray, extra_levels, stop);
+                                       ? StepBesideDetection(gray, frames_dropped, stop)
+                                       : StepWithDetection(gray, frames_dropped, stop);
   if (!step.ok()) return step.status();
   if (step->state == TrackState::kTracking) {
     velocity_ = pose_.has_value() && state_ == TrackState::kTracking

@@ -101,14 +101,15 @@ class TrackSession {
 
  private:
   // The frame's step with the detector run inside it, or beside the tracking.
-  // `extra_levels` as TrackFromLastPose's.
-  absl::StatusOr<TrackStep> StepWithDetection(const cv::Mat& gray, int extra_levels,
+  // `frames_dropped` as Step's.
+  absl::StatusOr<TrackStep> StepWithDetection(const cv::Mat& gray, int frames_dropped,
                                               const StopRequested& stop);
-  absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, int extra_levels,
+  absl::StatusOr<TrackStep> StepBesideDetection(const cv::Mat& gray, int frames_dropped,
                                                 const StopRequested& stop);
-  // Tracks `gray` from the last pose (the state when it fails or there is none), from
-  // `extra_levels` coarser pyramid levels more than the tracker's options.
-  absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, int extra_levels,
+  // EdgeTracker::Track's `extra_levels` for a frame `frames_dropped` after the last one tracked.
+  int ExtraLevels(int frames_dropped) const;
+  // Tracks `gray` from the last pose (the state when it fails or there is none).
+  absl::StatusOr<TrackStep> TrackFromLastPose(const cv::Mat& gray, int frames_dropped,
                                               const StopRequested& stop);
   // While lost: tracks `gray` from the pose held before the loss, with the surface recorded
   // before it, taken only when that surface is seen again (an object the occluder uncovers
@@ -123,9 +124,10 @@ class TrackSession {
   absl::StatusOr<TrackStep> TrackDetected(const cv::Mat& gray, const std::optional<SE3>& found,
                                           const StopRequested& stop);
   // tracks the background detection's answer `found` on its own frame, then through the frames
-  // kept since and `gray` (lost on the way, it counts as none).
+  // kept since and `gray`, `gray_dropped` frames after the last of them (lost on the way, it
+  // counts as none).
   absl::StatusOr<TrackStep> CatchUp(const std::optional<SE3>& found, const cv::Mat& gray,
-                                    const StopRequested& stop);
+                                    int gray_dropped, const StopRequested& stop);
   // The one rule for a tried detection `detected` (its step, from one of the three above): it
   // replaces `step` when it tracks and `step` does not (and its fit is within
   // max_acquisition_residual_px), or when it matches more of the model; its tracker then becomes
@@ -150,10 +152,16 @@ class TrackSession {
   int frames_since_detection_ = 0;
   int confirmations_left_ = 0;   // frames on which the detector runs again (confirm_frames)
   // background_detection: the detection running, if valid, its frame, the frames since (at most
-  // catch_up_frames) and its cancellation.
+  // catch_up_frames, each with the frames not kept before it: dropped before the session, or
+  // beyond catch_up_frames), the frames not kept since the last kept one, and its cancellation.
+  struct KeptFrame {
+    cv::Mat gray;
+    int frames_dropped = 0;
+  };
   std::future<absl::StatusOr<std::optional<SE3>>> background_;
   cv::Mat background_frame_;
-  std::vector<cv::Mat> since_background_;
+  std::vector<KeptFrame> since_background_;
+  int not_kept_ = 0;
   std::atomic<bool> cancel_background_{false};
 };
 

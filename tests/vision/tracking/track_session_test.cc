@@ -370,6 +370,52 @@ TEST(TrackSessionTest, ABackgroundDetectionIsCarriedToTheFrameItEndsOn) {
   }
 }
 
+// Frames dropped while a background detection runs: the box moves 21 px between the frames the
+// session sees, and the detection's pose is carried through them only when the session is told
+// of the drops (each such frame searched from a coarser level first).
+TEST(TrackSessionTest, ABackgroundDetectionIsCarriedThroughDroppedFrames) {
+  const CadModel box = Box(0.12, 0.08, 0.06);
+  const PinholeCamera camera = Camera();
+  const SE3 start = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
+  std::vector<SE3> poses;
+  std::vector<cv::Mat> frames;  // every other frame of the camera's
+  for (int k = 0; k < 5; ++k) {
+    poses.push_back(
+        SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.014 * k, -0.007 * k, 0)) * start);
+    frames.push_back(Render(box, camera, poses.back()));
+  }
+  ASSERT_GT(CornerErrorPx(box, camera, poses[0], poses[1]), 20);
+  for (const bool told : {false, true}) {
+    HeldDetector detector;
+    detector.answer = poses.front();
+    TrackSessionOptions options;
+    options.background_detection = true;
+    options.confirm_frames = 0;
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+    const int dropped = told ? 1 : 0;
+    for (int k = 0; k + 1 < static_cast<int>(frames.size()); ++k) {
+      absl::StatusOr<TrackStep> step = session.Step(frames[k], {}, k > 0 ? dropped : 0);
+      ASSERT_TRUE(step.ok()) << step.status();
+      EXPECT_EQ(step->state, TrackState::kInitializing);
+      if (k == 0) detector.AwaitCalls(1);
+    }
+    detector.release = true;
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    absl::StatusOr<TrackStep> step = session.Step(frames.back(), {}, dropped);
+    while (step.ok() && !step->detected && std::chrono::steady_clock::now() < give_up) {
+      step = session.Step(frames.back());
+    }
+    ASSERT_TRUE(step.ok()) << step.status();
+    ASSERT_TRUE(step->detected);
+    if (told) {
+      ASSERT_EQ(step->state, TrackState::kTracking);
+      EXPECT_LT(CornerErrorPx(box, camera, step->pose, poses.back()), 0.5);
+    } else {
+      EXPECT_EQ(step->state, TrackState::kInitializing);
+    }
+  }
+}
+
 // While tracking, a loss starts a background detection at once; the frames after keep being
 // answered LOST until it ends, and a session that ends first stops it.
 TEST(TrackSessionTest, ALossStartsABackgroundDetectionThatTheSessionsEndStops) {
