@@ -11,6 +11,7 @@
 #include <optional>
 
 #include <opencv2/flann.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "vision/planar/scale_space.h"
@@ -314,6 +315,23 @@ std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corne
     points.insert(points.end(), blobs.begin(), blobs.end());
   }
   return points;
+}
+
+// A later instance of an object overlapping an earlier one by more than this share of the smaller
+// outline's area is the earlier one again. Of the 25 later instances a full bench run accepted,
+// 21 overlapped an earlier one by more than 3/4; the bench's occlusion reaches 1/2.
+constexpr double kMaxInstanceOverlap = 0.75;
+
+// Area of the intersection of two outlines (their convex hulls) over the smaller one's area.
+double OverlapOfSmaller(const std::array<Point2d, 4>& a, const std::array<Point2d, 4>& b) {
+  std::vector<cv::Point2f> pa, pb, ha, hb, inter;
+  for (const Point2d& p : a) pa.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+  for (const Point2d& p : b) pb.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+  cv::convexHull(pa, ha);
+  cv::convexHull(pb, hb);
+  const double smaller = std::min(cv::contourArea(ha), cv::contourArea(hb));
+  if (!(smaller > 0)) return 0;
+  return cv::intersectConvexConvex(ha, hb, inter, /*handleNested=*/true) / smaller;
 }
 
 }  // namespace
@@ -668,6 +686,14 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           d.inlier_scene.push_back(guided.scene_points[i]);
         }
       }
+      // A later instance lying mostly over an earlier one of the same object is that instance
+      // found again from its leftover matches (model features of other simulated views, guided
+      // pairs): two copies of a flat object overlap that much only when one hides most of the
+      // other, beyond the occlusion the recogniser is asked to handle (docs/results.md).
+      const bool repeat = std::any_of(present.begin(), present.end(), [&](const PlanarDetection& p) {
+        return p.entry == e && OverlapOfSmaller(p.outline, d.outline) > kMaxInstanceOverlap;
+      });
+      if (repeat) break;
       std::sort(explained.begin(), explained.end());
       present.push_back(std::move(d));
       present_inliers.push_back(std::move(explained));

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <fstream>
 #include <random>
+#include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
@@ -269,6 +271,31 @@ TEST(RecognizePlanar, CountsSeveralObjectsAndInstances) {
   ASSERT_TRUE(result.ok());
   EXPECT_EQ(PresentCount(*result, 0), 2);
   EXPECT_EQ(PresentCount(*result, 1), 1);
+}
+
+// A large view of one object: after the first instance, its leftover matches (features of other
+// simulated views of the same points) fit the same place again; that is no second instance.
+TEST(RecognizePlanar, ALargeViewIsOneInstance) {
+  for (const auto& [seed, scale, angle] :
+       std::vector<std::tuple<uint32_t, double, double>>{{3, 2.5, 0}, {5, 2.0, 25}}) {
+    const cv::Mat a = Texture(200, 150, 100 + seed);
+    const auto catalogue = CatalogueOf({a}, {});
+    const cv::Mat h = Similarity(scale, angle, 320 - scale * 100, 240 - scale * 75);
+    const auto result = RecognizePlanar(*catalogue, Scene(a, h, 200 + seed), {});
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(PresentCount(*result, 0), 1) << "seed " << seed;
+  }
+}
+
+// Two copies of one object, the second lying over a third of the first: both are reported.
+TEST(RecognizePlanar, OverlappingCopiesAreTwoInstances) {
+  const cv::Mat a = Texture(200, 150, 41);
+  const auto catalogue = CatalogueOf({a}, {});
+  const cv::Mat below = Similarity(1.0, 0, 100, 100), above = Similarity(1.0, 0, 233, 100);
+  const cv::Mat scene = PasteInto(Scene(a, below, 43), a, above);
+  const auto result = RecognizePlanar(*catalogue, scene, {});
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(PresentCount(*result, 0), 2);
 }
 
 TEST(LearnPlanarModel, StopsWhenAsked) {
