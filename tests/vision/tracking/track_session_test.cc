@@ -286,6 +286,14 @@ struct HeldDetector {
   }
 };
 
+// Detections beside the tracking, a detection's pose taken without confirmation.
+TrackSessionOptions InBackgroundUnconfirmed() {
+  TrackSessionOptions options;
+  options.background_detection = true;
+  options.confirm_frames = 0;
+  return options;
+}
+
 // In the background, a detection does not hold the frames: they are answered (not tracked) while
 // it runs, and its pose is tracked on the first frame after it ends.
 TEST(TrackSessionTest, ABackgroundDetectionDoesNotHoldTheFrames) {
@@ -294,10 +302,8 @@ TEST(TrackSessionTest, ABackgroundDetectionDoesNotHoldTheFrames) {
   const SE3 truth = LookAt(Eigen::Vector3d(1, -0.7, 0.8), 0.45);
   HeldDetector detector;
   detector.answer = truth;
-  TrackSessionOptions options;
-  options.background_detection = true;
-  options.confirm_frames = 0;
-  TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+  TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt,
+                       InBackgroundUnconfirmed());
   const cv::Mat frame = Render(box, camera, truth);
   for (int i = 0; i < 5; ++i) {
     absl::StatusOr<TrackStep> step = session.Step(frame);
@@ -343,10 +349,8 @@ TEST(TrackSessionTest, ABackgroundDetectionIsCarriedToTheFrameItEndsOn) {
   for (const bool hidden : {false, true}) {
     HeldDetector detector;
     detector.answer = poses.front();
-    TrackSessionOptions options;
-    options.background_detection = true;
-    options.confirm_frames = 0;
-    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt,
+                         InBackgroundUnconfirmed());
     for (int k = 0; k + 1 < static_cast<int>(frames.size()); ++k) {
       absl::StatusOr<TrackStep> step = session.Step(hidden && k == 3 ? blank : frames[k]);
       ASSERT_TRUE(step.ok()) << step.status();
@@ -388,10 +392,8 @@ TEST(TrackSessionTest, ABackgroundDetectionIsCarriedThroughDroppedFrames) {
   for (const bool told : {false, true}) {
     HeldDetector detector;
     detector.answer = poses.front();
-    TrackSessionOptions options;
-    options.background_detection = true;
-    options.confirm_frames = 0;
-    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt, options);
+    TrackSession session(EdgeTracker(box, camera), detector.AsDetector(), std::nullopt,
+                         InBackgroundUnconfirmed());
     const int dropped = told ? 1 : 0;
     for (int k = 0; k + 1 < static_cast<int>(frames.size()); ++k) {
       absl::StatusOr<TrackStep> step = session.Step(frames[k], {}, k > 0 ? dropped : 0);
