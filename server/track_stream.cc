@@ -88,7 +88,8 @@ absl::Status Loop(grpc::ServerContext& context, TrackServerStream& stream, Lates
     std::optional<Arrival> next = frames.Take(stop);
     if (stop && stop()) return absl::CancelledError("stream stopped");
     if (!next.has_value()) return absl::OkStatus();
-    untracked = std::min(untracked + next->dropped_before, kMaxCounted);
+    untracked = static_cast<int>(
+        std::min<int64_t>(int64_t{untracked} + next->dropped_before, kMaxCounted));
     bool used = false;
     const rv1::TrackRequest& request = next->request;
     rv1::TrackResponse response;

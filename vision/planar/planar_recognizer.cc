@@ -318,8 +318,10 @@ std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corne
 }
 
 // A later instance of an object overlapping an earlier one by more than this share of the smaller
-// outline's area is the earlier one again. Of the 25 later instances a full bench run accepted,
-// 21 overlapped an earlier one by more than 3/4; the bench's occlusion reaches 1/2.
+// outline's area is the earlier one again. Set by geometry, not tuned: two copies overlap that much
+// only when one hides most of the other, and the recogniser is asked to find objects up to half
+// hidden. (Over the whole bench, both splits, 21 of the 25 later instances accepted overlapped an
+// earlier one by more than 3/4.)
 constexpr double kMaxInstanceOverlap = 0.75;
 
 // Area of the intersection of two outlines (their convex hulls) over the smaller one's area.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -163,7 +164,8 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
                      background_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
   // Counts saturate: a stream can drop frames for ever while a detection runs on a busy core.
   constexpr int kMaxCounted = 1 << 30;
-  const int not_kept = std::min(not_kept_ + frames_dropped, kMaxCounted);
+  const int not_kept =
+      static_cast<int>(std::min<int64_t>(int64_t{not_kept_} + frames_dropped, kMaxCounted));
   if (background_.valid() && !ended) {
     if (since_background_.size() < static_cast<size_t>(std::max(0, options_.catch_up_frames))) {
       since_background_.push_back({gray.clone(), not_kept});
