@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
-#include <iterator>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -334,6 +333,25 @@ double OverlapOfSmaller(const std::array<Point2d, 4>& a, const std::array<Point2
   const double smaller = std::min(cv::contourArea(ha), cv::contourArea(hb));
   if (!(smaller > 0)) return 0;
   return cv::intersectConvexConvex(ha, hb, inter, /*handleNested=*/true) / smaller;
+}
+
+// How many of the scene features `of` show part of the picture one of `by` shows: the same
+// feature, or one whose centre lies within the smaller of the two descriptor disks. Two look-alike
+// models need not have learned the same points of the picture they share (each keeps its
+// strongest), so their matches in one scene can be distinct features a few pixels apart on the
+// same content (with blobs beside the corners, 12 to 15 of an absent look-alike's inliers were,
+// enough to report it present: docs/results.md, run 13).
+int SharedFeatures(std::span<const ScaleKeypoint> points, const std::vector<int>& of,
+                   const std::vector<int>& by) {
+  int shared = 0;
+  for (int x : of) {
+    const ScaleKeypoint& p = points[x];
+    shared += std::any_of(by.begin(), by.end(), [&](int y) {
+      const ScaleKeypoint& q = points[y];
+      return x == y || std::hypot(p.x - q.x, p.y - q.y) <= kSupport * std::min(p.sigma, q.sigma);
+    });
+  }
+  return shared;
 }
 
 }  // namespace
@@ -696,7 +714,6 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
         return p.entry == e && OverlapOfSmaller(p.outline, d.outline) > kMaxInstanceOverlap;
       });
       if (repeat) break;
-      std::sort(explained.begin(), explained.end());
       present.push_back(std::move(d));
       present_inliers.push_back(std::move(explained));
       remaining = std::move(rest);
@@ -705,10 +722,11 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   }
 
   // 4. Look-alikes. An object that shares a logo or part of its picture with the one in view
-  // matches the shared part too, through the same scene features. A detection stays present only
-  // if the scene features that no overlapping detection of another object explains make it
-  // significant on their own, or if the other's own features do not either: two identical
-  // pictures are then both reported, with equal scores and outlines, and the ambiguity is visible.
+  // matches the shared part too, through the same scene features or ones beside them
+  // (SharedFeatures). A detection stays present only if its scene features that no overlapping
+  // detection of another object shares make it significant on their own, or if the other's own
+  // features do not either: two identical pictures are then both reported, with equal scores and
+  // outlines, and the ambiguity is visible.
   const auto significant = [&](const PlanarDetection& d, int own) {
     return own >= options.min_inliers && score_of(d.matches, own) >= options.decision_threshold;
   };
@@ -720,11 +738,11 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       if (present[a].entry == present[b].entry) continue;
       const std::vector<int>& ia = present_inliers[a];
       const std::vector<int>& ib = present_inliers[b];
-      std::vector<int> shared;
-      std::set_intersection(ia.begin(), ia.end(), ib.begin(), ib.end(), std::back_inserter(shared));
-      if (shared.empty()) continue;
-      const int own_a = static_cast<int>(ia.size() - shared.size());
-      const int own_b = static_cast<int>(ib.size() - shared.size());
+      const int shared_a = SharedFeatures(corners, ia, ib);
+      const int shared_b = SharedFeatures(corners, ib, ia);
+      if (shared_a == 0 && shared_b == 0) continue;
+      const int own_a = static_cast<int>(ia.size()) - shared_a;
+      const int own_b = static_cast<int>(ib.size()) - shared_b;
       if (significant(present[a], own_a) && !significant(present[b], own_b)) {
         is_explained[b] = true;
         own_inliers[b] = std::min(own_inliers[b], own_b);

@@ -419,6 +419,33 @@ TEST(RecognizePlanar, LookalikeSharingHalfThePictureIsNotReported) {
   }
 }
 
+// Look-alikes from photos, learned with blobs beside the corners: each model keeps its strongest
+// points, and the two keep different ones of the half they share, so their matches there are
+// distinct scene features a few pixels apart on the same content. Counting only the very same
+// features as shared, the absent one kept a dozen matches of its own and was reported present
+// (recog-bench planar's lookalikes with ours-blobs).
+TEST(RecognizePlanar, LookalikeThatLearnedOtherPointsOfTheSharedHalfIsNotReported) {
+  RECOG_REQUIRE_FILE(first_path, testdata::OpencvDoc("baboon.jpg"));
+  RECOG_REQUIRE_FILE(other_path, testdata::OpencvDoc("fruits.jpg"));
+  cv::Mat first, other;
+  cv::resize(cv::imread(first_path, cv::IMREAD_GRAYSCALE), first, cv::Size(400, 400), 0, 0,
+             cv::INTER_AREA);
+  cv::resize(cv::imread(other_path, cv::IMREAD_GRAYSCALE), other, first.size(), 0, 0,
+             cv::INTER_AREA);
+  cv::Mat second = first.clone();
+  other(cv::Rect(200, 0, 200, 400)).copyTo(second(cv::Rect(200, 0, 200, 400)));
+  PlanarOptions options;
+  options.blob_share = 0.25;
+  const auto catalogue = CatalogueOf({first, second}, options);
+  for (int shown = 0; shown < 2; ++shown) {
+    const cv::Mat scene = Scene(shown == 0 ? first : second, Similarity(0.9, 25, 160, 40), 103);
+    const auto result = RecognizePlanar(*catalogue, scene, options);
+    ASSERT_TRUE(result.ok());
+    EXPECT_EQ(PresentCount(*result, shown), 1) << "shown " << shown;
+    EXPECT_EQ(PresentCount(*result, 1 - shown), 0) << "shown " << shown;
+  }
+}
+
 // The right half of the object is one tile repeated: each of its corners has twins in the model,
 // so the ratio test keeps none of their matches and the homography is found from the left half
 // alone. Guided matching tells the twins apart by where the homography puts them, so the inliers
