@@ -45,11 +45,16 @@ constexpr uint64_t kFlannSeed = 0x2001;
 // kSamePointPx model pixels, or kSamePointScales times the larger of their scales.
 constexpr double kSamePointPx = 2.0;
 constexpr double kSamePointScales = 0.5;
+// A scene feature's scale agrees with a homography when it is at most kScaleTolerance times larger
+// or smaller than the model feature's scale times the homography's local scale there. Lenient:
+// scales are sampled 3 levels an octave.
+constexpr double kScaleTolerance = 2.0;
+// Fits per object rejected for matches at the wrong scale after which the search for it ends.
+constexpr int kMaxScaleRetries = 2;
 // Guided matching after a detection (GuidedRefit): a model feature is paired with a scene corner
-// within the inlier distance of where the homography puts it, at most kGuidedScale times larger or
-// smaller than predicted, and at most kGuidedDistance times the scene's typical nearest-neighbour
-// distance away in descriptor space. Chosen on the tuning split (docs/results.md).
-constexpr double kGuidedScale = 2.0;
+// within the inlier distance of where the homography puts it, at a scale that agrees, and at most
+// kGuidedDistance times the scene's typical nearest-neighbour distance away in descriptor space.
+// Chosen on the tuning split (docs/results.md).
 constexpr double kGuidedDistance = 0.8;
 static_assert(MagnitudeDescriptorSize(kMaxOrder) == kMagnitudeDescriptorSize);
 static_assert(PhaseDescriptorSize(kMaxOrder) == kPhaseDescriptorSize);
@@ -246,6 +251,15 @@ double LocalScale(const Homography& h, const Point2d& p) {
   return std::sqrt(std::abs(j00 * j11 - j01 * j10));
 }
 
+// The scale `h` predicts in the scene for model feature `f`.
+double ExpectedSigma(const Homography& h, const PlanarFeature& f) {
+  return f.scale * LocalScale(h, {f.x, f.y});
+}
+
+bool ScaleAgrees(double sigma, double expected_sigma) {
+  return sigma <= kScaleTolerance * expected_sigma && sigma * kScaleTolerance >= expected_sigma;
+}
+
 struct GuidedFit {
   HomographyFit fit;
   std::vector<Point2d> model_points, scene_points;  // the pairs the fit was made on
@@ -253,9 +267,9 @@ struct GuidedFit {
 
 // Guided matching (Hartley and Zisserman, section 4.7.1) for an instance found at `h`: each model
 // feature is paired with the scene corner nearest to it in descriptor space among those within the
-// inlier distance of where `h` puts it, at a scale within a factor kGuidedScale of the one `h`
-// predicts, if that distance is at most kGuidedDistance times the scene's typical nearest-neighbour
-// distance; a scene corner keeps its best pair. The homography is then refit on these pairs, each
+// inlier distance of where `h` puts it, at a scale that agrees with the one `h` predicts, if that
+// distance is at most kGuidedDistance times the scene's typical nearest-neighbour distance; a
+// scene corner keeps its best pair. The homography is then refit on these pairs, each
 // weighted by the inverse of its corner's scale (a corner's localisation error grows with its
 // scale). Why: the catalogue-wide ratio test keeps only matches distinctive among all objects,
 // often a cluster on part of the object, and a fit on a cluster is loose at the object's far
@@ -272,13 +286,12 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
     const PlanarFeature& feature = model.features[f];
     Point2d p;
     if (!Apply(h, {feature.x, feature.y}, &p)) continue;
-    const double expected_sigma = feature.scale * LocalScale(h, {feature.x, feature.y});
+    const double expected_sigma = ExpectedSigma(h, feature);
     const float* d = DescriptorOf(feature, descriptor).data();
     int chosen = -1;
     float chosen_distance = static_cast<float>(max_distance);
     grid.ForEachNear(p.x, p.y, inlier_threshold_px, [&](int i) {
-      const double ratio = corners[i].sigma / expected_sigma;
-      if (ratio > kGuidedScale || ratio < 1 / kGuidedScale) return;
+      if (!ScaleAgrees(corners[i].sigma, expected_sigma)) return;
       const float* q = queries.ptr<float>(i);
       float sum = 0;
       for (int k = 0; k < dims; ++k) sum += (q[k] - d[k]) * (q[k] - d[k]);
@@ -633,6 +646,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
     best_rejected.entry = e;
     best_rejected.matches = static_cast<int>(remaining.size());
     int instances = 0;
+    int scale_retries = 0;
     while (instances < options.max_instances &&
            static_cast<int>(remaining.size()) >= std::max(4, options.min_inliers)) {
       std::vector<Point2d> model_points, scene_points;
@@ -642,10 +656,22 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
         scene_points.push_back({corners[c.scene].x, corners[c.scene].y});
       }
       fit_options.seed = 0x5eed + instances;
-      const absl::StatusOr<HomographyFit> fit =
-          EstimateHomography(model_points, scene_points, fit_options);
+      absl::StatusOr<HomographyFit> fit = EstimateHomography(model_points, scene_points, fit_options);
       if (!fit.ok()) break;
       const int n = static_cast<int>(remaining.size());
+      // The fit counts positions only. An inlier whose scales disagree with it is chance: a steep
+      // perspective fit crowds the model's points together, and unrelated matches then land within
+      // the inlier distance (every false positive of run 13 but one; docs/results.md, run 14).
+      std::vector<int> wrong_scale;
+      for (int i = 0; i < n; ++i) {
+        if (fit->inlier_mask[i] &&
+            !ScaleAgrees(corners[remaining[i].scene].sigma,
+                         ExpectedSigma(fit->h, model.features[remaining[i].feature]))) {
+          fit->inlier_mask[i] = 0;
+          --fit->inliers;
+          wrong_scale.push_back(i);
+        }
+      }
       PlanarDetection d;
       d.entry = e;
       d.homography = fit->h;
@@ -674,6 +700,16 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
         if (d.score > best_rejected.score || best_rejected.inliers == 0) best_rejected = d;
         best_rejected.present = false;
         best_rejected.instance = 0;
+        // A fit made of matches at the wrong scale (several scene features on one model feature,
+        // say) can outscore the right one among many matches; its matches fit nothing, so the
+        // search goes on without them, a bounded number of times.
+        if (!wrong_scale.empty() && scale_retries < kMaxScaleRetries) {
+          ++scale_retries;
+          for (auto i = wrong_scale.rbegin(); i != wrong_scale.rend(); ++i) {
+            remaining.erase(remaining.begin() + *i);
+          }
+          continue;
+        }
         break;
       }
       ++instances;

@@ -214,6 +214,26 @@ TEST(RecognizePlanar, FindsAWarpedObjectInClutterPrecisely) {
   ExpectFoundPrecisely({}, Texture(640, 480, 12));
 }
 
+// Every match lands where the homography puts it, but at a scale the homography does not predict:
+// such matches are chance, as when a steep perspective fit crowds the model's points together and
+// unrelated matches fall within the inlier distance (the bench's false positives before the scale
+// check). Made by scaling the learned features' scales: three times is refused, 1.5 times (within
+// the detector's sampling of scale) is not.
+TEST(RecognizePlanar, MatchesAtAScaleTheFitDoesNotPredictAreNoInliers) {
+  const cv::Mat model = Texture(320, 240, 7);
+  const cv::Mat scene = Scene(model, Similarity(1.2, 20, 150, 60), 8);
+  for (const auto& [factor, present] : {std::pair{1.0f, 1}, {1.5f, 1}, {3.0f, 0}}) {
+    PlanarModel learned = LearnPlanarModel(model, 0.2).value();
+    for (PlanarFeature& f : learned.features) f.scale *= factor;
+    std::vector<PlanarCatalogueEntry> entries;
+    entries.push_back({"object", std::make_shared<const PlanarModel>(std::move(learned))});
+    const auto catalogue = PlanarCatalogue::Build(std::move(entries), DescriptorKind::kPhase).value();
+    const auto result = RecognizePlanar(*catalogue, scene, {});
+    ASSERT_TRUE(result.ok());
+    EXPECT_EQ(PresentCount(*result, 0), present) << "scales times " << factor;
+  }
+}
+
 // The paper's LMedS needs most matches right, as in Kim and Kweon's scenes of objects on a plain
 // table; in clutter it breaks (the bench measures how often).
 TEST(PaperOptions, FindsAWarpedObjectOnAPlainBackgroundPrecisely) {
@@ -283,7 +303,10 @@ TEST(RecognizePlanar, ALargeViewIsOneInstance) {
     const cv::Mat h = Similarity(scale, angle, 320 - scale * 100, 240 - scale * 75);
     const auto result = RecognizePlanar(*catalogue, Scene(a, h, 200 + seed), {});
     ASSERT_TRUE(result.ok()) << result.status();
-    EXPECT_EQ(PresentCount(*result, 0), 1) << "seed " << seed;
+    ASSERT_EQ(PresentCount(*result, 0), 1) << "seed " << seed;
+    // And it is the view: before the scale check, seed 5's one instance was a chance fit 777 px
+    // off, found first, which hid the right one as its repeat.
+    EXPECT_LE(MeanCornerError(result->detections[0], h, a.cols, a.rows), 2.0) << "seed " << seed;
   }
 }
 
