@@ -661,7 +661,8 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       const int n = static_cast<int>(remaining.size());
       // The fit counts positions only. An inlier whose scales disagree with it is chance: a steep
       // perspective fit crowds the model's points together, and unrelated matches then land within
-      // the inlier distance (every false positive of run 13 but one; docs/results.md, run 14).
+      // the inlier distance (both of ours' false positives in run 13, 8 inliers each with 2 and 3
+      // at the predicted scale; docs/results.md, run 14).
       std::vector<int> wrong_scale;
       for (int i = 0; i < n; ++i) {
         if (fit->inlier_mask[i] &&
