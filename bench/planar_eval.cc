@@ -61,6 +61,7 @@ void Tally::Add(const Tally& o) {
   recognised += o.recognised;
   wrong_pose += o.wrong_pose;
   corner_error_sum += o.corner_error_sum;
+  corner_errors.insert(corner_errors.end(), o.corner_errors.begin(), o.corner_errors.end());
   absent_decisions += o.absent_decisions;
   false_positives += o.false_positives;
   plausible_false_positives += o.plausible_false_positives;
@@ -127,6 +128,23 @@ double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv
   return sum / 4;
 }
 
+CommonCornerError CornerErrorOverCommonObjects(const Tally& t, const Tally& other) {
+  CommonCornerError common;
+  if (t.corner_errors.size() != other.corner_errors.size()) return common;
+  double sum = 0, other_sum = 0;
+  for (size_t i = 0; i < t.corner_errors.size(); ++i) {
+    if (std::isnan(t.corner_errors[i]) || std::isnan(other.corner_errors[i])) continue;
+    sum += t.corner_errors[i];
+    other_sum += other.corner_errors[i];
+    ++common.objects;
+  }
+  if (common.objects > 0) {
+    common.error_px = sum / common.objects;
+    common.other_error_px = other_sum / common.objects;
+  }
+  return common;
+}
+
 Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& recognition, double ms,
                  double cpu_ms) {
   Tally t;
@@ -153,8 +171,10 @@ Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& reco
       ++t.recognised;
       ++t.recognised_by_split[split];
       t.corner_error_sum += best;
+      t.corner_errors.push_back(best);
       continue;
     }
+    t.corner_errors.push_back(NAN);
     if (instances > 0) ++t.wrong_pose;
     ++t.misses_by_model[suite.models[object.model].name];
   }

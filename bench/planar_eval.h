@@ -18,6 +18,7 @@
 #define RECOGNITION_BENCH_PLANAR_EVAL_H_
 
 #include <array>
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -54,6 +55,9 @@ struct Tally {
   int recognised = 0;
   int wrong_pose = 0;  // shown object reported present, but no instance within the threshold
   double corner_error_sum = 0;  // over recognised objects
+  // Per shown object, in the order scored: its mean corner error if recognised, else NaN. Every
+  // pipeline scores the same scenes in the same order, so two pipelines' lists align.
+  std::vector<double> corner_errors;
   long absent_decisions = 0;    // (scene, catalogue object not shown) pairs
   int false_positives = 0;
   // False positives whose outline is a convex quadrilateral of at least kMinOutlineArea: a naive
@@ -93,6 +97,16 @@ bool PlausibleOutline(const cv::Matx33d& h, cv::Size model);
 
 // Mean distance between the model's corners mapped by `estimate` and by `truth`.
 double MeanCornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv::Size model);
+
+// Mean corner error of `t` and of `other` over the objects both recognised (their corner_errors
+// align), and how many: the like-for-like comparison, since each pipeline's own mean is over the
+// objects it found. {NaN, NaN, 0} when there are none or the lists do not align.
+struct CommonCornerError {
+  double error_px = NAN;
+  double other_error_px = NAN;
+  int objects = 0;
+};
+CommonCornerError CornerErrorOverCommonObjects(const Tally& t, const Tally& other);
 
 // Scores one pipeline's answer on one of `suite`'s scenes.
 Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& recognition, double ms,

@@ -120,6 +120,13 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   row("wrong pose (present, > thr)",
       [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });
   row("mean corner error px", [](const Tally& t) { return Fixed(t.mean_corner_error_px(), 1, 2); });
+  const Tally& peer = r.overall.at(kPeer);
+  // Over the objects both this pipeline and the peer found, this one's error / the peer's.
+  row("  where sift found it too", [&](const Tally& t) {
+    if (&t == &peer) return std::string("-");
+    const CommonCornerError common = CornerErrorOverCommonObjects(t, peer);
+    return absl::StrCat(Fixed(common.error_px, 1, 2), " / ", Fixed(common.other_error_px, 1, 2));
+  });
   row("ms per image", [](const Tally& t) { return Fixed(t.ms_per_image(), 1, 1); });
   row("CPU ms per image", [](const Tally& t) { return Fixed(t.cpu_ms_per_image(), 1, 1); });
   row("  features ms",
@@ -128,7 +135,6 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
       [](const Tally& t) { return Fixed(Quotient(t.stage_sum.match_ms, t.scenes), 1, 1); });
   row("  verify ms",
       [](const Tally& t) { return Fixed(Quotient(t.stage_sum.verify_ms, t.scenes), 1, 1); });
-  const Tally& peer = r.overall.at(kPeer);
   for (const std::string& p : r.pipelines) {
     if (p == kPeer) continue;
     const Tally& t = r.overall.at(p);
@@ -202,7 +208,13 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
     json.BeginObject(p + "_vs_" + kPeer)
         .NumberField("recognition_rate", Quotient(t.recognition_rate(), peer.recognition_rate()))
         .NumberField("ms_per_image", Quotient(t.ms_per_image(), peer.ms_per_image()))
-        .NumberField("cpu_ms_per_image", Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()))
+        .NumberField("cpu_ms_per_image", Quotient(t.cpu_ms_per_image(), peer.cpu_ms_per_image()));
+    // Mean corner errors over the objects both found: each pipeline's own mean is over the
+    // objects it found, and finding harder objects raises it.
+    const CommonCornerError common = CornerErrorOverCommonObjects(t, peer);
+    json.IntField("common_objects", common.objects)
+        .NumberField("corner_error_px_common", common.error_px)
+        .NumberField("peer_corner_error_px_common", common.other_error_px)
         .EndObject();
   }
   json.EndObject();

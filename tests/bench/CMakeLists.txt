@@ -3,3 +3,4 @@ recog_add_test(track_scenes_test track_scenes_test.cc LIBS recog_bench_track ope
 recog_add_test(track_dataset_test track_dataset_test.cc LIBS recog_bench_track)
 recog_add_test(snake_scenes_test snake_scenes_test.cc LIBS recog_bench_snake opencv_imgproc)
 recog_add_test(ppf_primitives_test ppf_primitives_test.cc LIBS recog_bench_ppf)
+recog_add_test(planar_eval_test planar_eval_test.cc LIBS recog_bench_planar)

@@ -1,0 +1,49 @@
+#include "bench/planar_eval.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+namespace bench {
+namespace {
+
+Tally WithErrors(std::vector<double> errors) {
+  Tally t;
+  t.corner_errors = std::move(errors);
+  return t;
+}
+
+TEST(CornerErrorOverCommonObjects, AveragesOnlyObjectsBothRecognised) {
+  const Tally ours = WithErrors({0.2, NAN, 0.4, 3.0});
+  const Tally peer = WithErrors({0.6, 0.5, NAN, 1.0});
+  const CommonCornerError common = CornerErrorOverCommonObjects(ours, peer);
+  EXPECT_EQ(common.objects, 2);
+  EXPECT_DOUBLE_EQ(common.error_px, 1.6);
+  EXPECT_DOUBLE_EQ(common.other_error_px, 0.8);
+}
+
+TEST(CornerErrorOverCommonObjects, ListsAlignAcrossScenesInTheOrderAdded) {
+  Tally ours, peer;
+  ours.Add(WithErrors({0.1, NAN}));
+  ours.Add(WithErrors({0.3}));
+  peer.Add(WithErrors({NAN, 0.2}));
+  peer.Add(WithErrors({0.5}));
+  const CommonCornerError common = CornerErrorOverCommonObjects(ours, peer);
+  EXPECT_EQ(common.objects, 1);
+  EXPECT_DOUBLE_EQ(common.error_px, 0.3);
+  EXPECT_DOUBLE_EQ(common.other_error_px, 0.5);
+}
+
+TEST(CornerErrorOverCommonObjects, NothingInCommonOrMisalignedIsNaN) {
+  const CommonCornerError none =
+      CornerErrorOverCommonObjects(WithErrors({NAN, 0.2}), WithErrors({0.1, NAN}));
+  EXPECT_EQ(none.objects, 0);
+  EXPECT_TRUE(std::isnan(none.error_px));
+  const CommonCornerError misaligned =
+      CornerErrorOverCommonObjects(WithErrors({0.1}), WithErrors({0.1, 0.2}));
+  EXPECT_EQ(misaligned.objects, 0);
+  EXPECT_TRUE(std::isnan(misaligned.other_error_px));
+}
+
+}  // namespace
+}  // namespace bench
