@@ -348,8 +348,9 @@ double OverlapOfSmaller(const std::array<Point2d, 4>& a, const std::array<Point2
   return cv::intersectConvexConvex(ha, hb, inter, /*handleNested=*/true) / smaller;
 }
 
-// How many of the scene features `of` show part of the picture one of `by` shows: the same
-// feature, or one whose centre lies within the smaller of the two descriptor disks. Two look-alike
+// How many of the scene features `of` show part of the picture one of `by` shows: their centres
+// lie within the smaller of the two descriptor disks (the same feature among them). The relation
+// is symmetric, so none of `of` is shared exactly when none of `by` is. Two look-alike
 // models need not have learned the same points of the picture they share (each keeps its
 // strongest), so their matches in one scene can be distinct features a few pixels apart on the
 // same content (with blobs beside the corners, 12 to 15 of an absent look-alike's inliers were,
@@ -361,7 +362,7 @@ int SharedFeatures(std::span<const ScaleKeypoint> points, const std::vector<int>
     const ScaleKeypoint& p = points[x];
     shared += std::any_of(by.begin(), by.end(), [&](int y) {
       const ScaleKeypoint& q = points[y];
-      return x == y || std::hypot(p.x - q.x, p.y - q.y) <= kSupport * std::min(p.sigma, q.sigma);
+      return std::hypot(p.x - q.x, p.y - q.y) <= kSupport * std::min(p.sigma, q.sigma);
     });
   }
   return shared;
@@ -775,9 +776,9 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       if (present[a].entry == present[b].entry) continue;
       const std::vector<int>& ia = present_inliers[a];
       const std::vector<int>& ib = present_inliers[b];
-      const int shared_a = SharedFeatures(corners, ia, ib);
       const int shared_b = SharedFeatures(corners, ib, ia);
-      if (shared_a == 0 && shared_b == 0) continue;
+      if (shared_b == 0) continue;  // then none of a's is shared either
+      const int shared_a = SharedFeatures(corners, ia, ib);
       const int own_a = static_cast<int>(ia.size()) - shared_a;
       const int own_b = static_cast<int>(ib.size()) - shared_b;
       if (significant(present[a], own_a) && !significant(present[b], own_b)) {
