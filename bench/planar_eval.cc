@@ -77,6 +77,7 @@ void Tally::Add(const Tally& o) {
   for (const auto& [name, n] : o.false_positives_by_model) false_positives_by_model[name] += n;
   for (const auto& [split, n] : o.objects_by_split) objects_by_split[split] += n;
   for (const auto& [split, n] : o.recognised_by_split) recognised_by_split[split] += n;
+  for (const auto& [split, e] : o.corner_error_sum_by_split) corner_error_sum_by_split[split] += e;
   calibration.Add(o.calibration);
 }
 
@@ -98,6 +99,13 @@ double Tally::scene_false_positive_rate() const {
   return Ratio(scenes_with_false_positive, scenes_with_absent);
 }
 double Tally::mean_corner_error_px() const { return Ratio(corner_error_sum, recognised); }
+double Tally::mean_corner_error_px(std::string_view split) const {
+  const std::string key(split);
+  const auto sum = corner_error_sum_by_split.find(key);
+  const auto found = recognised_by_split.find(key);
+  return Ratio(sum == corner_error_sum_by_split.end() ? 0 : sum->second,
+               found == recognised_by_split.end() ? 0 : found->second);
+}
 double Tally::ms_per_image() const { return Ratio(ms_sum, scenes); }
 double Tally::cpu_ms_per_image() const { return Ratio(cpu_ms_sum, scenes); }
 
@@ -171,6 +179,7 @@ Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& reco
       ++t.recognised;
       ++t.recognised_by_split[split];
       t.corner_error_sum += best;
+      t.corner_error_sum_by_split[split] += best;
       t.corner_errors.push_back(best);
       continue;
     }

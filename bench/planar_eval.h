@@ -76,6 +76,7 @@ struct Tally {
   // Shown objects and recognised ones by the model's split (kTuningSplit, kTestSplit).
   std::map<std::string, int> objects_by_split;
   std::map<std::string, int> recognised_by_split;
+  std::map<std::string, double> corner_error_sum_by_split;
   ScoreCalibration calibration;
 
   void Add(const Tally& other);
@@ -86,6 +87,7 @@ struct Tally {
   double plausible_false_positive_rate() const;
   double scene_false_positive_rate() const;
   double mean_corner_error_px() const;  // NaN when nothing was recognised
+  double mean_corner_error_px(std::string_view split) const;
   double ms_per_image() const;
   double cpu_ms_per_image() const;
 };

@@ -152,6 +152,13 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
     }
     out << "\n";
   }
+  for (std::string_view split : {kTuningSplit, kTestSplit}) {
+    out << absl::StrFormat("%-28s", std::string(split) + " corner error px");
+    for (const std::string& p : r.pipelines) {
+      out << absl::StrFormat("%15s", Fixed(r.overall.at(p).mean_corner_error_px(split), 1, 3));
+    }
+    out << "\n";
+  }
 
   const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
   out << absl::StrFormat(
@@ -224,6 +231,16 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
     json.BeginObject(split);
     for (const std::string& p : r.pipelines) {
       json.NumberField(p, r.overall.at(p).recognition_rate(split));
+    }
+    json.EndObject();
+  }
+  json.EndObject();
+
+  json.BeginObject("split_corner_errors");
+  for (std::string_view split : {kTuningSplit, kTestSplit}) {
+    json.BeginObject(split);
+    for (const std::string& p : r.pipelines) {
+      json.NumberField(p, r.overall.at(p).mean_corner_error_px(split));
     }
     json.EndObject();
   }

@@ -45,5 +45,18 @@ TEST(CornerErrorOverCommonObjects, NothingInCommonOrMisalignedIsNaN) {
   EXPECT_TRUE(std::isnan(misaligned.other_error_px));
 }
 
+TEST(Tally, CornerErrorPerSplitIsOverThatSplitsRecognisedObjects) {
+  Tally a, b, total;
+  a.recognised_by_split = {{"tuning", 2}, {"test", 1}};
+  a.corner_error_sum_by_split = {{"tuning", 1.0}, {"test", 0.9}};
+  b.recognised_by_split = {{"tuning", 2}};
+  b.corner_error_sum_by_split = {{"tuning", 0.2}};
+  total.Add(a);
+  total.Add(b);
+  EXPECT_DOUBLE_EQ(total.mean_corner_error_px("tuning"), 0.3);
+  EXPECT_DOUBLE_EQ(total.mean_corner_error_px("test"), 0.9);
+  EXPECT_TRUE(std::isnan(Tally{}.mean_corner_error_px("test")));
+}
+
 }  // namespace
 }  // namespace bench

@@ -73,6 +73,110 @@ bool FitDlt(std::span<const Point2d> model, std::span<const Point2d> scene, std:
   return true;
 }
 
+// Scale of the Cauchy loss in MinimiseTransferError, in robust standard deviations (1.4826 times
+// the median) of the starting fit's residuals. Chosen on the bench's tuning split (mean corner
+// error 0.235 px at 0.5, 0.241 at 1, 0.265 at 2.385, the textbook 95 % efficiency, 0.253 at 0.25;
+// docs/results.md, run 16).
+constexpr double kTransferLossScale = 0.5;
+
+// Levenberg-Marquardt on a robust transfer error over `subset`: the sum of rho(weight *
+// |h(model) - scene|) with the Cauchy loss rho(r) = c^2 log(1 + r^2 / c^2). Least squares on the
+// transfer error is the maximum-likelihood fit when scene positions carry Gaussian noise (Hartley
+// and Zisserman, section 4.2.5), which the DLT's algebraic error only approximates; but matches
+// within the inlier distance are not all right (a neighbouring corner, a repeated pattern), and
+// the robust loss keeps them from pulling the fit. Starts from `*h` and works in
+// Hartley-normalised coordinates with h33 = 1 (scene normalisation is a similarity, so residual
+// ratios are the pixels'). Returns false, leaving `*h`, when no step lowers the cost.
+bool MinimiseTransferError(std::span<const Point2d> model, std::span<const Point2d> scene,
+                           std::span<const int> subset, std::span<const double> weights,
+                           Homography* h) {
+  const Matrix3 tm = Normaliser(model, subset);
+  const Matrix3 ts = Normaliser(scene, subset);
+  Matrix3 start;
+  for (int i = 0; i < 9; ++i) start(i / 3, i % 3) = (*h)[i];
+  start = ts * start * tm.inverse();
+  if (std::abs(start(2, 2)) < 1e-12) return false;
+  start /= start(2, 2);
+  std::vector<Eigen::Vector2d> m, s;
+  std::vector<double> w;
+  for (int i : subset) {
+    m.push_back((tm * Eigen::Vector3d(model[i].x, model[i].y, 1)).hnormalized());
+    s.push_back((ts * Eigen::Vector3d(scene[i].x, scene[i].y, 1)).hnormalized());
+    w.push_back(weights.empty() ? 1.0 : weights[i]);
+  }
+  using Vector8 = Eigen::Matrix<double, 8, 1>;
+  using Matrix8 = Eigen::Matrix<double, 8, 8>;
+  // Cauchy loss at kTransferLossScale robust standard deviations of the starting fit's residuals.
+  std::vector<double> residuals;
+  for (size_t k = 0; k < m.size(); ++k) {
+    residuals.push_back(w[k] * ((start * m[k].homogeneous()).hnormalized() - s[k]).norm());
+  }
+  std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
+  const double c = kTransferLossScale * 1.4826 * residuals[residuals.size() / 2];
+  if (!(c > 0)) return false;  // an exact fit
+  const double c2 = c * c;
+  // Cost at `p` (h11..h32, h33 = 1), and its Gauss-Newton normal equations when asked.
+  const auto cost = [&](const Vector8& p, Matrix8* jtj, Vector8* jtr) {
+    if (jtj) jtj->setZero(), jtr->setZero();
+    double sum = 0;
+    for (size_t k = 0; k < m.size(); ++k) {
+      const double x = m[k].x(), y = m[k].y();
+      const double d = p(6) * x + p(7) * y + 1;
+      if (d <= 1e-12) return std::numeric_limits<double>::infinity();
+      const double u = (p(0) * x + p(1) * y + p(2)) / d;
+      const double v = (p(3) * x + p(4) * y + p(5)) / d;
+      double ru = w[k] * (u - s[k].x()), rv = w[k] * (v - s[k].y());
+      const double r2 = ru * ru + rv * rv;
+      sum += c2 * std::log1p(r2 / c2);
+      if (!jtj) continue;
+      // Iteratively reweighted: the Cauchy weight 1 / (1 + r^2 / c^2) on residual and Jacobian.
+      const double sw = 1 / std::sqrt(1 + r2 / c2);
+      ru *= sw, rv *= sw;
+      Vector8 ju, jv;
+      ju << x, y, 1, 0, 0, 0, -u * x, -u * y;
+      jv << 0, 0, 0, x, y, 1, -v * x, -v * y;
+      ju *= sw * w[k] / d;
+      jv *= sw * w[k] / d;
+      *jtj += ju * ju.transpose() + jv * jv.transpose();
+      *jtr += ju * ru + jv * rv;
+    }
+    return sum;
+  };
+  Vector8 p;
+  p << start(0, 0), start(0, 1), start(0, 2), start(1, 0), start(1, 1), start(1, 2), start(2, 0),
+      start(2, 1);
+  Matrix8 jtj;
+  Vector8 jtr;
+  bool improved = false;
+  double current = cost(p, &jtj, &jtr);
+  if (!std::isfinite(current)) return false;
+  double lambda = 1e-3;
+  for (int iteration = 0; iteration < 20 && lambda < 1e10; ++iteration) {
+    Matrix8 damped = jtj;
+    damped.diagonal() *= 1 + lambda;
+    const Vector8 step = damped.ldlt().solve(-jtr);
+    const Vector8 next = p + step;
+    const double next_cost = cost(next, nullptr, nullptr);
+    if (!(next_cost < current)) {
+      lambda *= 10;
+      continue;
+    }
+    const bool converged = current - next_cost <= 1e-12 * current;
+    p = next;
+    current = cost(p, &jtj, &jtr);
+    improved = true;
+    lambda = std::max(lambda / 10, 1e-9);
+    if (converged) break;
+  }
+  if (!improved) return false;
+  Matrix3 hn;
+  hn << p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7), 1;
+  const Matrix3 refined = ts.inverse() * hn * tm;
+  if (!refined.allFinite() || std::abs(refined(2, 2)) < 1e-12) return false;
+  *h = ToArray(refined);
+  return true;
+}
+
 double SignedArea(const Point2d& a, const Point2d& b, const Point2d& c) {
   return 0.5 * ((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x));
 }
@@ -96,14 +200,30 @@ bool SampleSearch(std::span<const Point2d> model, std::span<const Point2d> scene
   const int n = static_cast<int>(model.size());
   const double t2 = options.inlier_threshold_px * options.inlier_threshold_px;
   std::mt19937 rng(options.seed);
-  std::uniform_int_distribution<int> pick(0, n - 1);
   std::vector<double> errors(n);
   double best_cost = std::numeric_limits<double>::infinity();
   bool found = false;
   int needed = options.max_iterations;
+  // PROSAC's schedule over T_N = max_iterations: T_pool is how many of T_N uniform samples would
+  // fall within the first `pool` correspondences; the pool grows by one when the iteration count
+  // reaches t_grow, the running sum of ceil(T_pool+1 - T_pool). A sample takes the pool's newest
+  // correspondence and 3 older ones; once the pool is all of them, 4 at random.
+  int pool = options.ordered ? std::min(n, 4) : n;
+  double t_pool = options.max_iterations;
+  for (int i = 0; i < 4; ++i) t_pool *= (4.0 - i) / (n - i);
+  double t_grow = 1;
   for (int it = 0; it < needed && it < options.max_iterations; ++it) {
+    if (pool < n && it >= t_grow) {
+      const double t_next = t_pool * (pool + 1) / (pool + 1 - 4);
+      t_grow += std::ceil(t_next - t_pool);
+      t_pool = t_next;
+      ++pool;
+    }
     std::array<int, 4> s;
-    for (int k = 0; k < 4; ++k) {
+    const bool growing = pool < n;
+    if (growing) s[0] = pool - 1;
+    std::uniform_int_distribution<int> pick(0, growing ? pool - 2 : n - 1);
+    for (int k = growing ? 1 : 0; k < 4; ++k) {
       do s[k] = pick(rng);
       while (std::find(s.begin(), s.begin() + k, s[k]) != s.begin() + k);
     }
@@ -217,6 +337,20 @@ HomographyFit RefineHomography(std::span<const Point2d> model, std::span<const P
     fit.inliers = inliers;
     fit.inlier_mask = std::move(mask);
     if (!grew) break;
+  }
+  // Then the geometric error on the inliers the refits settled on, if it keeps them all.
+  std::vector<int> subset;
+  for (size_t i = 0; i < fit.inlier_mask.size(); ++i)
+    if (fit.inlier_mask[i]) subset.push_back(static_cast<int>(i));
+  Homography refined = fit.h;
+  if (subset.size() > 4 && MinimiseTransferError(model, scene, subset, weights, &refined)) {
+    std::vector<uint8_t> mask;
+    const int inliers = CountInliers(refined, model, scene, t2, &mask);
+    if (inliers >= fit.inliers) {
+      fit.h = refined;
+      fit.inliers = inliers;
+      fit.inlier_mask = std::move(mask);
+    }
   }
   return fit;
 }

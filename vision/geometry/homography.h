@@ -32,6 +32,10 @@ struct HomographyOptions {
   // (Kim and Kweon III-D; affine maps preserve area ratios, mild perspective nearly does).
   double area_ratio_tolerance = 2.0;
   uint32_t seed = 0x5eed;
+  // The correspondences come best first: samples are drawn from a prefix that grows from 4 to all
+  // of them over max_iterations (PROSAC, Chum and Matas 2005), so that the likeliest matches are
+  // tried first; without an order, uniformly from all (LMedS and MSAC only).
+  bool ordered = false;
 };
 
 struct HomographyFit {
@@ -46,9 +50,10 @@ absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
                                                  const HomographyOptions& options);
 
 // Refits `h` on the correspondences within `inlier_threshold_px` of it (direct linear transform),
-// until that set stops growing (at most 3 rounds; a refit that would lose inliers is not taken).
-// `model` and `scene` have equal sizes; `weights`, one per correspondence or empty for all 1,
-// scale each correspondence's equations (the inverse of its expected error).
+// until that set stops growing (at most 3 rounds), then minimises a robust (Cauchy) transfer
+// error on that set (Levenberg-Marquardt); a refit that would lose inliers is not taken. `model` and `scene` have
+// equal sizes; `weights`, one per correspondence or empty for all 1, scale each correspondence's
+// equations and residuals (the inverse of its expected error).
 HomographyFit RefineHomography(std::span<const Point2d> model, std::span<const Point2d> scene,
                                const Homography& h, double inlier_threshold_px,
                                std::span<const double> weights = {});

@@ -316,12 +316,19 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
   return guided;
 }
 
+// Of what PlanarOptions::blob_share is a share.
+enum class BlobBudget {
+  kOfCornerLimit,   // max_corners: when learning
+  kOfCornersFound,  // the corners found: in a scene
+};
+
 // The strongest `max_corners` corners, then the strongest blobs that repeat none of them, at most
-// blob_share of that.
+// blob_share of what `budget` says.
 std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
-                                          double blob_share) {
+                                          double blob_share, BlobBudget budget) {
   std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
-  const int max_blobs = static_cast<int>(std::lround(blob_share * max_corners));
+  const double of = budget == BlobBudget::kOfCornerLimit ? max_corners : points.size();
+  const int max_blobs = static_cast<int>(std::lround(blob_share * of));
   if (max_blobs > 0) {
     const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(max_blobs, kSupport, points);
     points.insert(points.end(), blobs.begin(), blobs.end());
@@ -378,7 +385,7 @@ struct PlanarCatalogue::Index {
 
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
                                                  double blob_share) {
-  return InterestPoints(ScaleSpace(gray), max_corners, blob_share);
+  return InterestPoints(ScaleSpace(gray), max_corners, blob_share, BlobBudget::kOfCornerLimit);
 }
 
 PlanarOptions PaperOptions() {
@@ -411,7 +418,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray);
   const std::vector<ScaleKeypoint> corners =
-      InterestPoints(space, options.max_model_features, options.blob_share);
+      InterestPoints(space, options.max_model_features, options.blob_share,
+                     BlobBudget::kOfCornerLimit);
   if (static_cast<int>(corners.size()) < options.min_inliers) {
     return absl::InvalidArgumentError(absl::StrCat(
         "model image has too little texture: ", corners.size(), " interest points, at least ",
@@ -429,7 +437,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     const ScaleSpace view_space(view.gray);
     std::vector<ScaleKeypoint> view_corners;
     for (const ScaleKeypoint& k :
-         InterestPoints(view_space, options.max_model_features, options.blob_share)) {
+         InterestPoints(view_space, options.max_model_features, options.blob_share,
+                        BlobBudget::kOfCornerLimit)) {
       if (static_cast<int>(view_corners.size()) >= options.max_view_features) break;
       const int x = std::clamp(static_cast<int>(std::lround(k.x)), 0, view.inside.cols - 1);
       const int y = std::clamp(static_cast<int>(std::lround(k.y)), 0, view.inside.rows - 1);
@@ -519,7 +528,8 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   auto start = std::chrono::steady_clock::now();
   const ScaleSpace space(gray);
   const std::vector<ScaleKeypoint> corners =
-      InterestPoints(space, options.max_scene_features, options.blob_share);
+      InterestPoints(space, options.max_scene_features, options.blob_share,
+                     BlobBudget::kOfCornersFound);
   if (stopped()) return cancelled();
   const PlanarCatalogue::Index& index = catalogue.index();
   cv::Mat queries(static_cast<int>(corners.size()), DescriptorSize(options.descriptor), CV_32F);
@@ -623,6 +633,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   HomographyOptions fit_options;
   fit_options.method = options.homography;
   fit_options.inlier_threshold_px = options.inlier_threshold_px;
+  fit_options.ordered = true;
   const double inlier_probability =
       std::min(0.5, std::numbers::pi * options.inlier_threshold_px * options.inlier_threshold_px /
                         (static_cast<double>(gray.cols) * gray.rows));
@@ -642,7 +653,11 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   for (int e : order) {
     if (stopped()) return cancelled();
     const PlanarModel& model = *catalogue.entries()[e].model;
+    // Best first, for the homography's ordered sampling: the vote's weight (stability times
+    // similarity) is the paper's P(match | model), so likely matches are tried first.
     std::vector<Correspondence> remaining = matches[e];
+    std::stable_sort(remaining.begin(), remaining.end(),
+                     [](const Correspondence& a, const Correspondence& b) { return a.weight > b.weight; });
     PlanarDetection best_rejected;
     best_rejected.entry = e;
     best_rejected.matches = static_cast<int>(remaining.size());

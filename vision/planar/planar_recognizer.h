@@ -31,9 +31,11 @@ struct PlanarOptions {
   HomographyMethod homography = HomographyMethod::kRansac;
   int max_scene_features = 2000;   // strongest corners kept in a scene
   int max_model_features = 1000;   // strongest corners kept when learning
-  // Blobs (scale-space Laplacian extrema) kept beside the corners, at most this share of the corner
-  // limit, so that objects with few corners (dots, soft shapes, blurred prints) still have interest
-  // points. 0, corners only, by default: at 0.25 the bench found 15 more objects of 780 (tilt 70
+  // Blobs (scale-space Laplacian extrema) kept beside the corners, so that objects with few corners
+  // (dots, soft shapes, blurred prints) still have interest points: when learning, at most this
+  // share of max_model_features (a model with few corners needs its blobs most, and is learned
+  // once); in a scene, at most this share of the corners found there (scenes have far fewer than
+  // max_scene_features, and every scene feature costs a nearest-neighbour search). 0, corners only, by default: at 0.25 the bench found 15 more objects of 780 (tilt 70
   // degrees 8 -> 19 of 20) but 5 false positives instead of 2 at twice the time
   // (docs/results.md, recog-bench planar --ablation: ours-blobs).
   double blob_share = 0;

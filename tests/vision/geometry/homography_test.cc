@@ -1,5 +1,7 @@
 #include "vision/geometry/homography.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -64,22 +66,34 @@ TEST(EstimateHomography, ExactFromFourPoints) {
   EXPECT_EQ(fit->inliers, 4);
 }
 
-// Exact correspondences and a few off by 3 px (inside the 4 px inlier distance): weighted down,
-// the off ones no longer pull the refit away from the truth.
+// Exact correspondences and more of them off by 1 px (inside the 4 px inlier distance):
+// unweighted, the off ones are the majority the fit follows; weighted down, they no longer pull
+// it away from the truth.
 TEST(RefineHomography, WeightsScaleEachCorrespondence) {
-  Correspondences c = Make(40, 0, 5);
+  Correspondences c = Make(100, 0, 5);
   for (size_t i = 0; i < c.model.size(); ++i) Apply(kTruth, c.model[i], &c.scene[i]);
   std::vector<double> weights(c.model.size(), 1.0);
-  for (size_t i = 0; i < 6; ++i) {
-    c.scene[i].x += 3;
+  for (size_t i = 0; i < 60; ++i) {
+    c.scene[i].x += 1;
     weights[i] = 1e-4;
   }
   const HomographyFit plain = RefineHomography(c.model, c.scene, kTruth, 4);
   const HomographyFit weighted = RefineHomography(c.model, c.scene, kTruth, 4, weights);
-  EXPECT_EQ(plain.inliers, 40);
-  EXPECT_EQ(weighted.inliers, 40);
-  EXPECT_GT(MaxCornerError(plain.h), 0.1);
+  EXPECT_EQ(plain.inliers, 100);
+  EXPECT_EQ(weighted.inliers, 100);
+  EXPECT_GT(MaxCornerError(plain.h), 0.5);
   EXPECT_LT(MaxCornerError(weighted.h), 1e-3);
+}
+
+// Matches within the inlier distance can still be wrong (a repeated pattern, a neighbouring
+// corner): a tenth of them 3 px off, all the same way, pull a least-squares fit 0.8 px off at
+// the worst corner (0.23 px without them); the refit's robust loss all but ignores them.
+TEST(RefineHomography, InliersFarFromTheRestDoNotPullTheFit) {
+  Correspondences c = Make(100, 0, 7);
+  for (size_t i = 0; i < 10; ++i) c.scene[i].x += 3;
+  const HomographyFit fit = RefineHomography(c.model, c.scene, kTruth, 4);
+  EXPECT_EQ(fit.inliers, 100);
+  EXPECT_LT(MaxCornerError(fit.h), 0.45);
 }
 
 TEST(EstimateHomography, TooFewPointsIsNotFound) {
@@ -134,6 +148,52 @@ TEST(EstimateHomography, MsacKeepsSearchingWithThousandsOfMatches) {
     if (fit.ok() && MaxCornerError(fit->h) < 2.0) ++right;
   }
   EXPECT_EQ(right, kTrials);
+}
+
+// Whether `h` puts the model's corners within 2 px of the truth's (false where one maps behind
+// the camera, which MaxCornerError reports as a failure).
+bool NearTruth(const Homography& h) {
+  for (const Point2d& p : {Point2d{0, 0}, Point2d{400, 0}, Point2d{400, 300}, Point2d{0, 300}}) {
+    Point2d a, b;
+    if (!Apply(h, p, &a)) return false;
+    Apply(kTruth, p, &b);
+    if (std::hypot(a.x - b.x, a.y - b.y) >= 2.0) return false;
+  }
+  return true;
+}
+
+// 6 % inliers: a uniform sample is all inliers once in 80,000, beyond the 2,000 samples allowed;
+// when the matches come best first, the ordered search tries the likely ones first. Here the
+// order is right for most of them: the inliers in the first third, mixed with outliers.
+TEST(EstimateHomography, OrderedSamplingFindsAFewGoodMatchesFirst) {
+  HomographyOptions options;
+  options.method = HomographyMethod::kRansac;
+  int right_ordered = 0, right_uniform = 0;
+  constexpr int kTrials = 10;
+  for (int seed = 0; seed < kTrials; ++seed) {
+    Correspondences c = Make(1500, 0.94, 300 + seed);
+    // Outliers come first in Make's lists; interleave each inlier among the first 270 matches.
+    std::vector<size_t> order;
+    for (size_t i = 0; i < c.model.size(); ++i) order.push_back(i);
+    std::mt19937 rng(seed);
+    std::shuffle(order.begin(), order.end(), rng);
+    std::stable_partition(order.begin(), order.end(), [&](size_t i) { return c.inlier[i]; });
+    std::shuffle(order.begin(), order.begin() + 270, rng);
+    Correspondences sorted;
+    for (size_t i : order) {
+      sorted.model.push_back(c.model[i]);
+      sorted.scene.push_back(c.scene[i]);
+    }
+    options.seed = 0x5eed + seed;
+    options.ordered = false;
+    const auto uniform = EstimateHomography(sorted.model, sorted.scene, options);
+    if (uniform.ok() && NearTruth(uniform->h)) ++right_uniform;
+    options.ordered = true;
+    const auto ordered = EstimateHomography(sorted.model, sorted.scene, options);
+    if (ordered.ok() && NearTruth(ordered->h)) ++right_ordered;
+  }
+  EXPECT_EQ(right_ordered, kTrials);
+  EXPECT_LE(right_uniform, kTrials / 2);
 }
 
 TEST(AreaRatio, AffineMapsAreConsistent) {
