@@ -35,9 +35,10 @@ struct PlanarOptions {
   // (dots, soft shapes, blurred prints) still have interest points: when learning, at most this
   // share of max_model_features (a model with few corners needs its blobs most, and is learned
   // once); in a scene, at most this share of the corners found there (scenes have far fewer than
-  // max_scene_features, and every scene feature costs a nearest-neighbour search). 0, corners only, by default: at 0.25 the bench found 15 more objects of 780 (tilt 70
-  // degrees 8 -> 19 of 20) but 5 false positives instead of 2 at twice the time
-  // (docs/results.md, recog-bench planar --ablation: ours-blobs).
+  // max_scene_features, and every scene feature costs a nearest-neighbour search). 0, corners
+  // only, by default: at 0.25 the bench found 3 more objects of 780 (tilt 70 degrees 9 -> 12 of
+  // 20) but lost one at scale 1.5 and made a false positive, at 1.4 times the time
+  // (docs/results.md, run 16, recog-bench planar --ablation: ours-blobs).
   double blob_share = 0;
   float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables
   double inlier_threshold_px = 4;  // reprojection distance of an inlier, scene pixels
