@@ -75,8 +75,9 @@ bool FitDlt(std::span<const Point2d> model, std::span<const Point2d> scene, std:
 
 // Scale of the Cauchy loss in MinimiseTransferError, in robust standard deviations (1.4826 times
 // the median) of the starting fit's residuals. Chosen on the bench's tuning split (mean corner
-// error 0.235 px at 0.5, 0.241 at 1, 0.265 at 2.385, the textbook 95 % efficiency, 0.253 at 0.25;
-// docs/results.md, "Choosing the loss's scale").
+// error 0.235 px at 0.5, 0.241 at 1, 0.253 at 0.25, 0.265 at 2.385, the textbook 95 % efficiency;
+// 0.25-1 are within the noise of MSAC's random samples; docs/results.md, "Choosing the loss's
+// scale").
 constexpr double kTransferLossScale = 0.5;
 
 // Levenberg-Marquardt on a robust transfer error over `subset`: the sum of rho(weight *
