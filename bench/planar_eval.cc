@@ -19,6 +19,13 @@ cv::Point2d Map(const cv::Matx33d& h, double x, double y) {
   return {q[0] / q[2], q[1] / q[2]};
 }
 
+// The value under `split`, 0 if none.
+template <typename T>
+T OfSplit(const std::map<std::string, T>& by_split, std::string_view split) {
+  const auto it = by_split.find(std::string(split));
+  return it == by_split.end() ? T{} : it->second;
+}
+
 }  // namespace
 
 void ScoreCalibration::Add(double score, bool right) {
@@ -83,11 +90,7 @@ void Tally::Add(const Tally& o) {
 
 double Tally::recognition_rate() const { return Ratio(recognised, objects); }
 double Tally::recognition_rate(std::string_view split) const {
-  const std::string key(split);
-  const auto shown = objects_by_split.find(key);
-  const auto found = recognised_by_split.find(key);
-  return Ratio(found == recognised_by_split.end() ? 0 : found->second,
-               shown == objects_by_split.end() ? 0 : shown->second);
+  return Ratio(OfSplit(recognised_by_split, split), OfSplit(objects_by_split, split));
 }
 double Tally::false_positive_rate() const {
   return Ratio(false_positives, static_cast<double>(absent_decisions));
@@ -100,11 +103,7 @@ double Tally::scene_false_positive_rate() const {
 }
 double Tally::mean_corner_error_px() const { return Ratio(corner_error_sum, recognised); }
 double Tally::mean_corner_error_px(std::string_view split) const {
-  const std::string key(split);
-  const auto sum = corner_error_sum_by_split.find(key);
-  const auto found = recognised_by_split.find(key);
-  return Ratio(sum == corner_error_sum_by_split.end() ? 0 : sum->second,
-               found == recognised_by_split.end() ? 0 : found->second);
+  return Ratio(OfSplit(corner_error_sum_by_split, split), OfSplit(recognised_by_split, split));
 }
 double Tally::ms_per_image() const { return Ratio(ms_sum, scenes); }
 double Tally::cpu_ms_per_image() const { return Ratio(cpu_ms_sum, scenes); }

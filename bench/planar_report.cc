@@ -145,20 +145,22 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   }
 
   out << "\nSplits (recognition rate; defaults are chosen on the tuning objects only)\n";
-  for (std::string_view split : {kTuningSplit, kTestSplit}) {
-    out << absl::StrFormat("%-28s", split);
-    for (const std::string& p : r.pipelines) {
-      out << absl::StrFormat("%15s", Percent(r.overall.at(p).recognition_rate(split)));
+  // One row per split: `label` after the split's name, `value` of each pipeline's tally.
+  const auto split_rows = [&](std::string_view label, auto value) {
+    for (std::string_view split : {kTuningSplit, kTestSplit}) {
+      out << absl::StrFormat("%-28s", std::string(split) + std::string(label));
+      for (const std::string& p : r.pipelines) {
+        out << absl::StrFormat("%15s", value(r.overall.at(p), split));
+      }
+      out << "\n";
     }
-    out << "\n";
-  }
-  for (std::string_view split : {kTuningSplit, kTestSplit}) {
-    out << absl::StrFormat("%-28s", std::string(split) + " corner error px");
-    for (const std::string& p : r.pipelines) {
-      out << absl::StrFormat("%15s", Fixed(r.overall.at(p).mean_corner_error_px(split), 1, 3));
-    }
-    out << "\n";
-  }
+  };
+  split_rows("", [](const Tally& t, std::string_view split) {
+    return Percent(t.recognition_rate(split));
+  });
+  split_rows(" corner error px", [](const Tally& t, std::string_view split) {
+    return Fixed(t.mean_corner_error_px(split), 1, 3);
+  });
 
   const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
   out << absl::StrFormat(
@@ -226,25 +228,22 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
   }
   json.EndObject();
 
-  json.BeginObject("splits");
-  for (std::string_view split : {kTuningSplit, kTestSplit}) {
-    json.BeginObject(split);
-    for (const std::string& p : r.pipelines) {
-      json.NumberField(p, r.overall.at(p).recognition_rate(split));
+  // {"tuning": {pipeline: value}, "test": {...}} under `key`.
+  const auto by_split = [&](std::string_view key, auto value) {
+    json.BeginObject(key);
+    for (std::string_view split : {kTuningSplit, kTestSplit}) {
+      json.BeginObject(split);
+      for (const std::string& p : r.pipelines) json.NumberField(p, value(r.overall.at(p), split));
+      json.EndObject();
     }
     json.EndObject();
-  }
-  json.EndObject();
-
-  json.BeginObject("split_corner_errors");
-  for (std::string_view split : {kTuningSplit, kTestSplit}) {
-    json.BeginObject(split);
-    for (const std::string& p : r.pipelines) {
-      json.NumberField(p, r.overall.at(p).mean_corner_error_px(split));
-    }
-    json.EndObject();
-  }
-  json.EndObject();
+  };
+  by_split("splits", [](const Tally& t, std::string_view split) {
+    return t.recognition_rate(split);
+  });
+  by_split("split_corner_errors", [](const Tally& t, std::string_view split) {
+    return t.mean_corner_error_px(split);
+  });
 
   const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
   json.BeginObject("calibration")

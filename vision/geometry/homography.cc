@@ -182,6 +182,14 @@ double SignedArea(const Point2d& a, const Point2d& b, const Point2d& c) {
   return 0.5 * ((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x));
 }
 
+// The indices of the set entries of `mask`.
+std::vector<int> InlierIndices(const std::vector<uint8_t>& mask) {
+  std::vector<int> indices;
+  for (size_t i = 0; i < mask.size(); ++i)
+    if (mask[i]) indices.push_back(static_cast<int>(i));
+  return indices;
+}
+
 int CountInliers(const Homography& h, std::span<const Point2d> model, std::span<const Point2d> scene,
                  double threshold2, std::vector<uint8_t>* mask) {
   int count = 0;
@@ -324,34 +332,27 @@ HomographyFit RefineHomography(std::span<const Point2d> model, std::span<const P
   HomographyFit fit;
   fit.h = h;
   fit.inliers = CountInliers(fit.h, model, scene, t2, &fit.inlier_mask);
-  for (int round = 0; round < 3 && fit.inliers >= 4; ++round) {
-    std::vector<int> subset;
-    for (size_t i = 0; i < fit.inlier_mask.size(); ++i)
-      if (fit.inlier_mask[i]) subset.push_back(static_cast<int>(i));
-    Homography refined;
-    if (!FitDlt(model, scene, subset, &refined, weights)) break;
+  // Takes `refined` unless it would lose inliers.
+  const auto take = [&](const Homography& refined) {
     std::vector<uint8_t> mask;
     const int inliers = CountInliers(refined, model, scene, t2, &mask);
-    if (inliers < fit.inliers) break;
-    const bool grew = inliers > fit.inliers;
+    if (inliers < fit.inliers) return false;
     fit.h = refined;
     fit.inliers = inliers;
     fit.inlier_mask = std::move(mask);
-    if (!grew) break;
+    return true;
+  };
+  for (int round = 0; round < 3 && fit.inliers >= 4; ++round) {
+    Homography refined;
+    if (!FitDlt(model, scene, InlierIndices(fit.inlier_mask), &refined, weights)) break;
+    const int before = fit.inliers;
+    if (!take(refined) || fit.inliers == before) break;
   }
-  // Then the geometric error on the inliers the refits settled on, if it keeps them all.
-  std::vector<int> subset;
-  for (size_t i = 0; i < fit.inlier_mask.size(); ++i)
-    if (fit.inlier_mask[i]) subset.push_back(static_cast<int>(i));
+  // Then the robust transfer error on the inliers the refits settled on.
+  const std::vector<int> inliers = InlierIndices(fit.inlier_mask);
   Homography refined = fit.h;
-  if (subset.size() > 4 && MinimiseTransferError(model, scene, subset, weights, &refined)) {
-    std::vector<uint8_t> mask;
-    const int inliers = CountInliers(refined, model, scene, t2, &mask);
-    if (inliers >= fit.inliers) {
-      fit.h = refined;
-      fit.inliers = inliers;
-      fit.inlier_mask = std::move(mask);
-    }
+  if (inliers.size() > 4 && MinimiseTransferError(model, scene, inliers, weights, &refined)) {
+    take(refined);
   }
   return fit;
 }

@@ -51,9 +51,9 @@ absl::StatusOr<HomographyFit> EstimateHomography(std::span<const Point2d> model,
 
 // Refits `h` on the correspondences within `inlier_threshold_px` of it (direct linear transform),
 // until that set stops growing (at most 3 rounds), then minimises a robust (Cauchy) transfer
-// error on that set (Levenberg-Marquardt); a refit that would lose inliers is not taken. `model` and `scene` have
-// equal sizes; `weights`, one per correspondence or empty for all 1, scale each correspondence's
-// equations and residuals (the inverse of its expected error).
+// error on that set (Levenberg-Marquardt); a refit that would lose inliers is not taken. `model`
+// and `scene` have equal sizes; `weights`, one per correspondence or empty for all 1, scale each
+// correspondence's equations and residuals (the inverse of its expected error).
 HomographyFit RefineHomography(std::span<const Point2d> model, std::span<const Point2d> scene,
                                const Homography& h, double inlier_threshold_px,
                                std::span<const double> weights = {});

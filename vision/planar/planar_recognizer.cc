@@ -657,7 +657,9 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
     // similarity) is the paper's P(match | model), so likely matches are tried first.
     std::vector<Correspondence> remaining = matches[e];
     std::stable_sort(remaining.begin(), remaining.end(),
-                     [](const Correspondence& a, const Correspondence& b) { return a.weight > b.weight; });
+                     [](const Correspondence& a, const Correspondence& b) {
+                       return a.weight > b.weight;
+                     });
     PlanarDetection best_rejected;
     best_rejected.entry = e;
     best_rejected.matches = static_cast<int>(remaining.size());
@@ -672,7 +674,8 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
         scene_points.push_back({corners[c.scene].x, corners[c.scene].y});
       }
       fit_options.seed = 0x5eed + instances;
-      absl::StatusOr<HomographyFit> fit = EstimateHomography(model_points, scene_points, fit_options);
+      absl::StatusOr<HomographyFit> fit =
+          EstimateHomography(model_points, scene_points, fit_options);
       if (!fit.ok()) break;
       const int n = static_cast<int>(remaining.size());
       // The fit counts positions only. An inlier whose scales disagree with it is chance: a steep
