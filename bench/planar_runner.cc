@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <functional>
+#include <limits>
 #include <memory>
 
 #include <opencv2/core.hpp>
@@ -121,6 +122,9 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
         "ours-frontal", ours_with([](auto& o) { o.simulated_directions = 0; })));
     pipelines.push_back(
         MakeZernikePipeline("ours-blobs", ours_with([](auto& o) { o.blob_share = 0.25; })));
+    pipelines.push_back(MakeZernikePipeline("ours-doubled", ours_with([](auto& o) {
+      o.upsample_max_pixels = std::numeric_limits<double>::infinity();
+    })));
     vision::PlanarOptions paper_ratio = vision::PaperOptions();
     paper_ratio.ratio_test = vision::PlanarOptions{}.ratio_test;
     pipelines.push_back(MakeZernikePipeline("paper-ratio", paper_ratio));

@@ -123,7 +123,8 @@ constexpr std::string_view kUsage =
     "\n"
     "repeatability: how many of our corners and of SIFT's keypoints in each synthetic model\n"
     "image are found again where the exact homography puts them, per condition (scale,\n"
-    "rotation, illumination, tilt); see bench/repeatability.h.\n"
+    "rotation, illumination, tilt): ours, ours with the input-doubled octave, SIFT, and SIFT\n"
+    "without its doubled octave's points; see bench/repeatability.h.\n"
     "\n"
     "planar:\n"
     "Runs our planar recogniser (default options), the paper's pipeline (PaperOptions)\n"
@@ -148,8 +149,9 @@ constexpr std::string_view kUsage =
     "  --quick             a reduced set of every suite (box, synthetic, graf, low_texture,\n"
     "                      lookalikes; no Oxford folders) for a smoke test\n"
     "  --ablation          also ours with LMedS, with MAGSAC, with Zernike magnitudes, learned\n"
-    "                      from the frontal image only (no simulated views), and the paper\n"
-    "                      with our ratio test\n";
+    "                      from the frontal image only (no simulated views), with blobs, with\n"
+    "                      every image also searched doubled (octave -1), and the paper with\n"
+    "                      our ratio test\n";
 
 int Usage(std::string_view error) {
   std::cerr << "recog-bench: " << error << "\n" << kUsage;

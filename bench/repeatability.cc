@@ -1,6 +1,7 @@
 #include "bench/repeatability.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include <opencv2/core.hpp>
@@ -25,19 +26,24 @@ struct Point {
   double scale = 0;
 };
 
-std::vector<Point> Ours(const cv::Mat& gray, int max_points) {
+std::vector<Point> Ours(const cv::Mat& gray, int max_points, const vision::PlanarOptions& options) {
   std::vector<Point> points;
-  for (const vision::ScaleKeypoint& k : vision::DetectPlanarKeypoints(gray, max_points)) {
+  for (const vision::ScaleKeypoint& k : vision::DetectPlanarKeypoints(gray, max_points, options)) {
     points.push_back({{k.x, k.y}, k.sigma});
   }
   return points;
 }
 
-std::vector<Point> Sift(const cv::Ptr<cv::SIFT>& sift, const cv::Mat& gray) {
+// SIFT's keypoints; from its octave 0 up only when `undoubled` (OpenCV packs the octave, -1 for
+// the doubled input, in the low byte of KeyPoint::octave).
+std::vector<Point> Sift(const cv::Ptr<cv::SIFT>& sift, const cv::Mat& gray, bool undoubled) {
   std::vector<cv::KeyPoint> keypoints;
   sift->detect(gray, keypoints);
   std::vector<Point> points;
-  for (const cv::KeyPoint& k : keypoints) points.push_back({k.pt, k.size});
+  for (const cv::KeyPoint& k : keypoints) {
+    if (undoubled && static_cast<signed char>(k.octave & 255) < 0) continue;
+    points.push_back({k.pt, k.size});
+  }
   return points;
 }
 
@@ -122,14 +128,27 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
   absl::StatusOr<Suite> suite = MakeSyntheticSuite(options);
   if (!suite.ok()) return suite.status();
   const vision::PlanarOptions planar;
+  vision::PlanarOptions doubled;
+  doubled.upsample_max_pixels = std::numeric_limits<double>::infinity();
   const cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
-  std::vector<std::vector<Point>> ours_models, sift_models;
+  constexpr size_t kDetectors = kRepeatabilityDetectors.size();
+  // Detector d's points in `gray`, a model image or a scene.
+  const auto detect = [&](size_t d, const cv::Mat& gray, bool model) {
+    const int max_points = model ? planar.max_model_features : planar.max_scene_features;
+    switch (d) {
+      case 0: return Ours(gray, max_points, planar);
+      case 1: return Ours(gray, max_points, doubled);
+      case 2: return Sift(sift, gray, false);
+      default: return Sift(sift, gray, true);
+    }
+  };
+  std::vector<std::array<std::vector<Point>, kDetectors>> models;
   for (const ModelImage& m : suite->models) {
-    ours_models.push_back(Ours(m.gray, planar.max_model_features));
-    sift_models.push_back(Sift(sift, m.gray));
+    models.emplace_back();
+    for (size_t d = 0; d < kDetectors; ++d) models.back()[d] = detect(d, m.gray, true);
   }
   std::vector<std::string> order;
-  std::map<std::string, std::pair<Sums, Sums>> sums;  // condition -> (ours, sift)
+  std::map<std::string, std::array<Sums, kDetectors>> sums;  // condition -> per detector
   for (const Scene& scene : suite->scenes) {
     if (scene.objects.size() != 1 || !Measured(scene.condition)) continue;
     const PlacedObject& object = scene.objects[0];
@@ -138,20 +157,24 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
       order.push_back(scene.condition);
       progress << "[repeatability] " << scene.condition << "\n";
     }
-    auto& [ours, peer] = sums[scene.condition];
-    double inside = 0;
-    const double r_ours =
-        Repeatability(ours_models[object.model], Ours(scene.gray, planar.max_scene_features),
-                      object.homography, model_size, scene.gray.size(), &inside);
-    ours.Add(r_ours, ours_models[object.model].size(), inside);
-    const double r_sift = Repeatability(sift_models[object.model], Sift(sift, scene.gray),
-                                        object.homography, model_size, scene.gray.size(), &inside);
-    peer.Add(r_sift, sift_models[object.model].size(), inside);
+    std::array<Sums, kDetectors>& condition = sums[scene.condition];
+    for (size_t d = 0; d < kDetectors; ++d) {
+      const std::vector<Point>& model = models[object.model][d];
+      double inside = 0;
+      const double r = Repeatability(model, detect(d, scene.gray, false), object.homography,
+                                     model_size, scene.gray.size(), &inside);
+      condition[d].Add(r, model.size(), inside);
+    }
   }
   std::vector<RepeatabilityRow> rows;
   for (const std::string& condition : order) {
-    const auto& [ours, peer] = sums.at(condition);
-    rows.push_back({condition, std::max(ours.scenes, peer.scenes), ours.Mean(), peer.Mean()});
+    RepeatabilityRow row{.condition = condition};
+    for (size_t d = 0; d < kDetectors; ++d) {
+      const Sums& s = sums.at(condition)[d];
+      row.scenes = std::max(row.scenes, s.scenes);
+      row.detectors[d] = s.Mean();
+    }
+    rows.push_back(row);
   }
   return rows;
 }
@@ -160,13 +183,18 @@ void PrintRepeatabilityTable(const std::vector<RepeatabilityRow>& rows, std::ost
   out << "Corner repeatability (repeated / min(visible model points, scene points on the "
          "object));\n"
          "points: mean per model image / inside the object in the scene.\n\n";
-  out << absl::StrFormat("%-18s %6s  %12s %14s  %12s %14s\n", "condition", "scenes", "ours",
-                         "ours points", "sift", "sift points");
+  out << absl::StrFormat("%-18s %6s", "condition", "scenes");
+  for (const char* name : kRepeatabilityDetectors) {
+    out << absl::StrFormat("  %15s %-15s", name, "points");
+  }
+  out << "\n";
   for (const RepeatabilityRow& r : rows) {
-    out << absl::StrFormat("%-18s %6d  %11.1f%% %6.0f / %-6.0f  %11.1f%% %6.0f / %-6.0f\n",
-                           r.condition, r.scenes, 100 * r.ours.repeatability, r.ours.model_points,
-                           r.ours.scene_points, 100 * r.sift.repeatability, r.sift.model_points,
-                           r.sift.scene_points);
+    out << absl::StrFormat("%-18s %6d", r.condition, r.scenes);
+    for (const DetectorRepeatability& d : r.detectors) {
+      out << absl::StrFormat("  %14.1f%% %6.0f / %-6.0f", 100 * d.repeatability, d.model_points,
+                             d.scene_points);
+    }
+    out << "\n";
   }
 }
 
@@ -176,11 +204,11 @@ std::string RepeatabilityJson(const std::vector<RepeatabilityRow>& rows,
   json.BeginObject().StringField("suite", "repeatability").BeginObject("conditions");
   for (const RepeatabilityRow& r : rows) {
     json.BeginObject(r.condition).IntField("scenes", r.scenes);
-    for (const auto& [name, d] : {std::pair{"ours", r.ours}, std::pair{"sift", r.sift}}) {
-      json.BeginObject(name)
-          .NumberField("repeatability", d.repeatability)
-          .NumberField("model_points", d.model_points)
-          .NumberField("scene_points", d.scene_points)
+    for (size_t d = 0; d < kRepeatabilityDetectors.size(); ++d) {
+      json.BeginObject(kRepeatabilityDetectors[d])
+          .NumberField("repeatability", r.detectors[d].repeatability)
+          .NumberField("model_points", r.detectors[d].model_points)
+          .NumberField("scene_points", r.detectors[d].scene_points)
           .EndObject();
     }
     json.EndObject();

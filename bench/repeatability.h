@@ -1,7 +1,10 @@
 // Corner repeatability of our interest points against SIFT's, per synthetic condition: how many of
 // the points found in a frontal model image are found again, at the place and scale the exact
 // homography predicts, in a scene that shows it. The measurement behind detector choices
-// (`recog-bench repeatability`).
+// (`recog-bench repeatability`). Detectors, in kRepeatabilityDetectors' order: ours (the
+// recogniser's default), ours_doubled (with the input-doubled octave -1,
+// PlanarOptions::upsample_max_pixels), sift (OpenCV's, which doubles the input) and
+// sift_undoubled (SIFT's points from its octaves 0 and up only).
 //
 // A model point x with scale sigma is repeated when a scene point of the same detector lies within
 // 1.5 max(1, s) px of H(x) with a scale between 1/sqrt(2) and sqrt(2) times s sigma, s the local
@@ -11,6 +14,7 @@
 #ifndef RECOGNITION_BENCH_REPEATABILITY_H_
 #define RECOGNITION_BENCH_REPEATABILITY_H_
 
+#include <array>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -26,11 +30,14 @@ struct DetectorRepeatability {
   double scene_points = 0;   // mean inside the object's outline
 };
 
+inline constexpr std::array<const char*, 4> kRepeatabilityDetectors = {
+    "ours", "ours_doubled", "sift", "sift_undoubled"};
+
 struct RepeatabilityRow {
   std::string condition;
   int scenes = 0;
-  DetectorRepeatability ours;
-  DetectorRepeatability sift;
+  // One per detector, in kRepeatabilityDetectors' order.
+  std::array<DetectorRepeatability, kRepeatabilityDetectors.size()> detectors;
 };
 
 // Every single-object scene of the synthetic suite under scale, rotation, illumination and tilt

@@ -324,6 +324,12 @@ enum class BlobBudget {
 
 // The strongest `max_corners` corners, then the strongest blobs that repeat none of them, at most
 // blob_share of what `budget` says.
+ScaleSpaceOptions SpaceOptions(const PlanarOptions& options) {
+  ScaleSpaceOptions space;
+  space.upsample_max_pixels = options.upsample_max_pixels;
+  return space;
+}
+
 std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
                                           double blob_share, BlobBudget budget) {
   std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
@@ -384,8 +390,9 @@ struct PlanarCatalogue::Index {
 };
 
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
-                                                 double blob_share) {
-  return InterestPoints(ScaleSpace(gray), max_corners, blob_share, BlobBudget::kOfCornerLimit);
+                                                 const PlanarOptions& options) {
+  return InterestPoints(ScaleSpace(gray, SpaceOptions(options)), max_corners, options.blob_share,
+                        BlobBudget::kOfCornerLimit);
 }
 
 PlanarOptions PaperOptions() {
@@ -416,7 +423,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   model.image_height = gray.rows;
   model.width_m = width_m;
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
-  const ScaleSpace space(gray);
+  const ScaleSpace space(gray, SpaceOptions(options));
   const std::vector<ScaleKeypoint> corners =
       InterestPoints(space, options.max_model_features, options.blob_share,
                      BlobBudget::kOfCornerLimit);
@@ -434,7 +441,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     if (stop && stop()) return absl::CancelledError("learning was cancelled");
     const SimulatedView view =
         SimulateTilt(gray, options.simulated_tilt, 180.0 * v / options.simulated_directions);
-    const ScaleSpace view_space(view.gray);
+    const ScaleSpace view_space(view.gray, SpaceOptions(options));
     std::vector<ScaleKeypoint> view_corners;
     for (const ScaleKeypoint& k :
          InterestPoints(view_space, options.max_model_features, options.blob_share,
@@ -526,7 +533,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
 
   // 1. Interest points and their descriptors.
   auto start = std::chrono::steady_clock::now();
-  const ScaleSpace space(gray);
+  const ScaleSpace space(gray, SpaceOptions(options));
   const std::vector<ScaleKeypoint> corners =
       InterestPoints(space, options.max_scene_features, options.blob_share,
                      BlobBudget::kOfCornersFound);

@@ -53,17 +53,20 @@ struct PlanarOptions {
   double simulated_tilt = 2.0;
   int simulated_directions = 5;
   int max_view_features = 300;
+  // Images (model or scene) of at most this many pixels are also searched at twice their
+  // resolution (ScaleSpaceOptions::upsample_max_pixels), for corners half as large. 0: never.
+  double upsample_max_pixels = 0;
 };
 
 // Kim and Kweon as published: Zernike magnitudes and LMedS.
 PlanarOptions PaperOptions();
 
-// The interest points the recogniser describes in `gray` (CV_8UC1): the strongest `max_corners`
-// corners (options.max_model_features when learning, max_scene_features in a scene), then the
-// strongest blobs, at most blob_share * max_corners of them. For evaluation: recog-bench
+// The interest points the recogniser describes in `gray` (CV_8UC1) under `options`: the strongest
+// `max_corners` corners (options.max_model_features when learning, max_scene_features in a scene),
+// then the strongest blobs, at most blob_share * max_corners of them. For evaluation: recog-bench
 // repeatability.
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
-                                                 double blob_share = PlanarOptions{}.blob_share);
+                                                 const PlanarOptions& options = {});
 
 // Learns a model from a frontal gray image of a planar object `width_m` metres wide.
 // INVALID_ARGUMENT if the image is empty or smaller than 32x32, width_m is not finite and > 0, or the

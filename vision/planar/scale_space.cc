@@ -33,27 +33,44 @@ constexpr double kOctaveBlur = 1.0;
 
 ScaleSpace::ScaleSpace(const cv::Mat& gray, const ScaleSpaceOptions& options)
     : options_(options) {
-  cv::Mat base;
-  gray.convertTo(base, CV_32F, 1.0 / 255);
-  BlurTo(base, base, 0.5, kOctaveBlur);
+  cv::Mat input;
+  gray.convertTo(input, CV_32F, 1.0 / 255);
   const int levels = options_.levels_per_octave;
-  while (std::min(base.cols, base.rows) >= options_.min_octave_size) {
+  // The levels of one octave from its base image (blur kOctaveBlur in its own pixels), each
+  // smoothed from the one below: small incremental kernels.
+  const auto octave_levels = [&](const cv::Mat& base) {
     std::vector<cv::Mat> smoothed;
     double blur = kOctaveBlur;
     const cv::Mat* previous = &base;
     for (int l = -1; l <= levels; ++l) {
-      // Each level is smoothed from the one below: small incremental kernels.
       cv::Mat ld;
       BlurTo(*previous, ld, blur, derivation(l));
       blur = derivation(l);
       smoothed.push_back(std::move(ld));
       previous = &smoothed.back();
     }
+    return smoothed;
+  };
+  first_octave_ = 0;
+  if (options_.upsample_max_pixels > 0 &&
+      static_cast<double>(gray.cols) * gray.rows <= options_.upsample_max_pixels) {
+    // Octave -1: the input doubled so that its pixel j is input pixel j / 2 (the grids share
+    // their origin). The camera's 0.5 input pixels are kOctaveBlur doubled pixels.
+    cv::Mat doubled;
+    const cv::Matx23d twice(2, 0, 0, 0, 2, 0);
+    cv::warpAffine(input, doubled, twice, cv::Size(2 * gray.cols, 2 * gray.rows), cv::INTER_LINEAR,
+                   cv::BORDER_REPLICATE);
+    levels_.push_back(octave_levels(doubled));
+    first_octave_ = -1;
+  }
+  cv::Mat base;
+  BlurTo(input, base, 0.5, kOctaveBlur);
+  while (std::min(base.cols, base.rows) >= options_.min_octave_size) {
+    levels_.push_back(octave_levels(base));
     // Next octave: smooth to twice the blur, then take every second pixel.
     cv::Mat next;
     BlurTo(base, next, kOctaveBlur, 2 * kOctaveBlur);
     cv::resize(next, base, cv::Size(next.cols / 2, next.rows / 2), 0, 0, cv::INTER_NEAREST);
-    levels_.push_back(std::move(smoothed));
   }
 }
 
@@ -85,7 +102,7 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
     return std::abs(v) * d * d;
   };
   cv::Mat dx, dy, xx, yy, xy, response;  // reused across levels: fresh buffers cost page faults
-  for (int o = 0; o < octaves(); ++o) {
+  for (int o = first_octave(); o < end_octave(); ++o) {
     for (int l = 0; l < options_.levels_per_octave; ++l) {
       const cv::Mat& ld = image(o, l);
       const double integration = sigma(l);
@@ -155,7 +172,7 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double bor
   const double r = options_.max_blob_edge_ratio;
   const double max_edge = (r + 1) * (r + 1) / r;
   std::vector<cv::Mat> normalised(levels + 2);  // levels -1 .. levels_per_octave
-  for (int o = 0; o < octaves(); ++o) {
+  for (int o = first_octave(); o < end_octave(); ++o) {
     for (int l = -1; l <= levels; ++l) {
       const double d = derivation(l);
       cv::Laplacian(image(o, l), normalised[l + 1], CV_32F, 1, d * d, 0, cv::BORDER_REFLECT_101);

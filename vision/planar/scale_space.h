@@ -20,6 +20,9 @@ struct ScaleSpaceOptions {
   int min_octave_size = 24;     // octaves stop when the short side would be smaller
   double min_blob_response = 0.03;  // |sigma_D^2 (Lxx + Lyy)| on [0, 1] intensities
   double max_blob_edge_ratio = 10;  // principal curvature ratio above which a blob is an edge
+  // Inputs of at most this many pixels get an octave -1, the input doubled (Lowe 2004): corners
+  // at integration scales from first_sigma / 2 input pixels. 0: never.
+  double upsample_max_pixels = 0;
 };
 
 struct ScaleKeypoint {
@@ -37,11 +40,17 @@ class ScaleSpace {
   // `gray` is CV_8UC1 and non-empty.
   ScaleSpace(const cv::Mat& gray, const ScaleSpaceOptions& options = {});
 
+  // Octaves run from first_octave() (-1 when the input was doubled, else 0) to end_octave() - 1.
+  int first_octave() const { return first_octave_; }
+  int end_octave() const { return first_octave_ + static_cast<int>(levels_.size()); }
   int octaves() const { return static_cast<int>(levels_.size()); }
   // The octave's image smoothed at the level's derivation scale, CV_32F in [0, 1].
-  const cv::Mat& image(int octave, int level) const { return levels_[octave][level + 1]; }
+  const cv::Mat& image(int octave, int level) const {
+    return levels_[octave - first_octave_][level + 1];
+  }
   // Octave `octave`'s pixel j is input pixel 2^octave * j: each octave keeps every second pixel of
-  // the one below (cv::resize with INTER_NEAREST keeps pixel 2j), so the grids share their origin.
+  // the one below (cv::resize with INTER_NEAREST keeps pixel 2j), and octave -1 doubles the input
+  // by that rule, so the grids share their origin.
   static double ToInput(double octave_coordinate, int octave);
   static double ToOctave(double input_coordinate, int octave);
   // Integration scale of `level` in octave pixels.
@@ -65,7 +74,8 @@ class ScaleSpace {
 
  private:
   ScaleSpaceOptions options_;
-  // Per octave, levels -1 .. levels_per_octave (one extra on each side for scale selection).
+  int first_octave_ = 0;
+  // Per octave from first_octave_, levels -1 .. levels_per_octave (one extra on each side for scale selection).
   std::vector<std::vector<cv::Mat>> levels_;
 };
 

@@ -1,5 +1,6 @@
 #include "vision/planar/scale_space.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <vector>
@@ -9,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "absl/status/statusor.h"
 #include "tests/test_data.h"
 
 namespace vision {
@@ -22,36 +24,80 @@ TEST(ScaleSpace, OctaveAndInputCoordinatesAreInverse) {
   EXPECT_DOUBLE_EQ(ScaleSpace::ToInput(5, 3), 40);
 }
 
-// Regression for coarse-octave keypoints misplaced by (2^o - 1) / 2 px: a picture turned by exactly
-// 180 degrees must give corners that map onto each other at every octave. The size is 2^k m + 1 on
-// both axes, so the turned picture's octave grids fall on the original's.
-TEST(ScaleSpace, CornersOfAHalfTurnedPictureCoincideAtEveryOctave) {
-  RECOG_REQUIRE_FILE(path, testdata::OpencvDoc("graf1.png"));
-  const cv::Mat full = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  ASSERT_FALSE(full.empty());
-  const cv::Mat picture = full(cv::Rect(15, 31, 769, 577)).clone();
+// Corners of `picture` and of it turned by exactly 180 degrees, per octave: how many the picture
+// has, and how many of them the turned picture has at the mirrored place (within 0.05 px), octave
+// and level.
+struct HalfTurnCounts {
+  std::map<int, int> found, matched;
+};
+HalfTurnCounts CountHalfTurnedCorners(const cv::Mat& picture, const ScaleSpaceOptions& options) {
   cv::Mat turned;
   cv::rotate(picture, turned, cv::ROTATE_180);
-  const ScaleSpace original(picture), half_turn(turned);
-  ASSERT_GE(original.octaves(), 4);
+  const ScaleSpace original(picture, options), half_turn(turned, options);
   const std::vector<ScaleKeypoint> a = original.DetectCorners(1 << 20, 5.0);
   const std::vector<ScaleKeypoint> b = half_turn.DetectCorners(1 << 20, 5.0);
-  std::map<int, int> count, matched;
+  HalfTurnCounts counts;
   for (const ScaleKeypoint& p : a) {
-    ++count[p.octave];
+    ++counts.found[p.octave];
     const double x = picture.cols - 1 - p.x, y = picture.rows - 1 - p.y;
     for (const ScaleKeypoint& q : b) {
       if (q.octave == p.octave && q.level == p.level && std::hypot(q.x - x, q.y - y) < 0.05) {
-        ++matched[p.octave];
+        ++counts.matched[p.octave];
         break;
       }
     }
   }
+  return counts;
+}
+
+// A crop of graf1.png 2^k m + 1 pixels on both axes, so the turned picture's octave grids fall on
+// the original's.
+absl::StatusOr<cv::Mat> HalfTurnPicture() {
+  const cv::Mat full = cv::imread(testdata::OpencvDoc("graf1.png"), cv::IMREAD_GRAYSCALE);
+  if (full.empty()) return absl::NotFoundError("graf1.png");
+  return full(cv::Rect(15, 31, 769, 577)).clone();
+}
+
+// Regression for coarse-octave keypoints misplaced by (2^o - 1) / 2 px: a picture turned by exactly
+// 180 degrees must give corners that map onto each other at every octave.
+TEST(ScaleSpace, CornersOfAHalfTurnedPictureCoincideAtEveryOctave) {
+  RECOG_REQUIRE_FILE(path, testdata::OpencvDoc("graf1.png"));
+  const absl::StatusOr<cv::Mat> picture = HalfTurnPicture();
+  ASSERT_TRUE(picture.ok()) << picture.status();
+  ASSERT_GE(ScaleSpace(*picture).octaves(), 4);
+  HalfTurnCounts counts = CountHalfTurnedCorners(*picture, {});
+  EXPECT_EQ(counts.found.count(-1), 0u) << "no doubled octave by default";
   for (int octave = 0; octave < 4; ++octave) {
-    ASSERT_GE(count[octave], 5) << "octave " << octave;
-    EXPECT_GE(matched[octave], 0.9 * count[octave])
-        << "octave " << octave << ": " << matched[octave] << " of " << count[octave];
+    ASSERT_GE(counts.found[octave], 5) << "octave " << octave;
+    EXPECT_GE(counts.matched[octave], 0.9 * counts.found[octave])
+        << "octave " << octave << ": " << counts.matched[octave] << " of " << counts.found[octave];
   }
+}
+
+// The doubled octave keeps the input's origin (its pixel j is input pixel j / 2), so its corners
+// of the half-turned picture coincide too; and it is made only for inputs within the limit.
+TEST(ScaleSpace, TheDoubledOctaveSharesTheInputsOrigin) {
+  RECOG_REQUIRE_FILE(path, testdata::OpencvDoc("graf1.png"));
+  const absl::StatusOr<cv::Mat> picture = HalfTurnPicture();
+  ASSERT_TRUE(picture.ok()) << picture.status();
+  const double pixels = static_cast<double>(picture->cols) * picture->rows;
+  ScaleSpaceOptions options;
+  options.upsample_max_pixels = pixels;
+  const ScaleSpace doubled(*picture, options);
+  EXPECT_EQ(doubled.first_octave(), -1);
+  EXPECT_EQ(doubled.image(-1, 0).cols, 2 * picture->cols);
+  HalfTurnCounts counts = CountHalfTurnedCorners(*picture, options);
+  for (int octave = -1; octave < 4; ++octave) {
+    ASSERT_GE(counts.found[octave], 5) << "octave " << octave;
+    EXPECT_GE(counts.matched[octave], 0.9 * counts.found[octave])
+        << "octave " << octave << ": " << counts.matched[octave] << " of " << counts.found[octave];
+  }
+  // The doubled octave's corners are the finer ones: half the smallest integration scale.
+  float finest = 1e9f;
+  for (const ScaleKeypoint& k : doubled.DetectCorners(1 << 20, 5.0)) finest = std::min(finest, k.sigma);
+  EXPECT_NEAR(finest, 0.5 * ScaleSpaceOptions{}.first_sigma, 1e-6);
+  options.upsample_max_pixels = pixels - 1;
+  EXPECT_EQ(ScaleSpace(*picture, options).first_octave(), 0);
 }
 
 // Gaussian dots of standard deviation s: one blob at each centre, at the level whose derivation
