@@ -54,7 +54,9 @@ struct PlanarOptions {
   int simulated_directions = 5;
   int max_view_features = 300;
   // Images (model or scene) of at most this many pixels are also searched at twice their
-  // resolution (ScaleSpaceOptions::upsample_max_pixels), for corners half as large. 0: never.
+  // resolution (ScaleSpaceOptions::upsample_max_pixels), for corners half as large. 0, never, by
+  // default: doubling every image found 5 more objects of 780 but made 4 false positives, at 3.1
+  // times the time (docs/results.md, run 18: ours-doubled).
   double upsample_max_pixels = 0;
 };
 
