@@ -322,14 +322,15 @@ enum class BlobBudget {
   kOfCornersFound,  // the corners found: in a scene
 };
 
-// The strongest `max_corners` corners, then the strongest blobs that repeat none of them, at most
-// blob_share of what `budget` says.
+// The scale space `options` ask for.
 ScaleSpaceOptions SpaceOptions(const PlanarOptions& options) {
   ScaleSpaceOptions space;
   space.upsample_max_pixels = options.upsample_max_pixels;
   return space;
 }
 
+// The strongest `max_corners` corners, then the strongest blobs that repeat none of them, at most
+// blob_share of what `budget` says.
 std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
                                           double blob_share, BlobBudget budget) {
   std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);

@@ -51,7 +51,6 @@ ScaleSpace::ScaleSpace(const cv::Mat& gray, const ScaleSpaceOptions& options)
     }
     return smoothed;
   };
-  first_octave_ = 0;
   if (options_.upsample_max_pixels > 0 &&
       static_cast<double>(gray.cols) * gray.rows <= options_.upsample_max_pixels) {
     // Octave -1: the input doubled so that its pixel j is input pixel j / 2 (the grids share
