@@ -68,6 +68,8 @@ void Tally::Add(const Tally& o) {
   recognised += o.recognised;
   wrong_pose += o.wrong_pose;
   corner_error_sum += o.corner_error_sum;
+  reporting_inliers += o.reporting_inliers;
+  doubled_octave_inliers += o.doubled_octave_inliers;
   corner_errors.insert(corner_errors.end(), o.corner_errors.begin(), o.corner_errors.end());
   absent_decisions += o.absent_decisions;
   false_positives += o.false_positives;
@@ -104,6 +106,9 @@ double Tally::scene_false_positive_rate() const {
 double Tally::mean_corner_error_px() const { return Ratio(corner_error_sum, recognised); }
 double Tally::mean_corner_error_px(std::string_view split) const {
   return Ratio(OfSplit(corner_error_sum_by_split, split), OfSplit(recognised_by_split, split));
+}
+double Tally::doubled_octave_inlier_share() const {
+  return Ratio(static_cast<double>(doubled_octave_inliers), static_cast<double>(reporting_inliers));
 }
 double Tally::ms_per_image() const { return Ratio(ms_sum, scenes); }
 double Tally::cpu_ms_per_image() const { return Ratio(cpu_ms_sum, scenes); }
@@ -166,12 +171,14 @@ Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& reco
     const std::string split(suite.models.at(object.model).split);
     ++t.objects_by_split[split];
     double best = std::numeric_limits<double>::infinity();
+    const Detection* best_detection = nullptr;
     int instances = 0;
     for (const Detection& d : recognition.present) {
       if (d.model != object.model) continue;
       ++instances;
-      best = std::min(best, MeanCornerError(d.homography, object.homography,
-                                            suite.models.at(object.model).gray.size()));
+      const double error = MeanCornerError(d.homography, object.homography,
+                                           suite.models.at(object.model).gray.size());
+      if (error < best) best = error, best_detection = &d;
     }
     if (instances > 0) t.extra_instances += instances - 1;
     if (best < suite.threshold_px) {
@@ -180,6 +187,10 @@ Tally ScoreScene(const Suite& suite, const Scene& scene, const Recognition& reco
       t.corner_error_sum += best;
       t.corner_error_sum_by_split[split] += best;
       t.corner_errors.push_back(best);
+      if (best_detection->doubled_octave_inliers >= 0) {
+        t.reporting_inliers += best_detection->inliers;
+        t.doubled_octave_inliers += best_detection->doubled_octave_inliers;
+      }
       continue;
     }
     t.corner_errors.push_back(NAN);

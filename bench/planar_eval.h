@@ -77,6 +77,10 @@ struct Tally {
   std::map<std::string, int> objects_by_split;
   std::map<std::string, int> recognised_by_split;
   std::map<std::string, double> corner_error_sum_by_split;
+  // Over recognised objects whose best detection says how many of its inliers come from an
+  // input-doubled octave: their inliers, and those.
+  long reporting_inliers = 0;
+  long doubled_octave_inliers = 0;
   ScoreCalibration calibration;
 
   void Add(const Tally& other);
@@ -88,6 +92,8 @@ struct Tally {
   double scene_false_positive_rate() const;
   double mean_corner_error_px() const;  // NaN when nothing was recognised
   double mean_corner_error_px(std::string_view split) const;
+  // doubled_octave_inliers / reporting_inliers; NaN when no detection reported them.
+  double doubled_octave_inlier_share() const;
   double ms_per_image() const;
   double cpu_ms_per_image() const;
 };

@@ -21,6 +21,9 @@ struct Detection {
   int model = -1;          // index into the learned models
   cv::Matx33d homography;  // model pixels -> scene pixels
   int inliers = 0;
+  // Of `inliers`, how many the pipeline found in an input-doubled octave (SIFT's octave -1); -1
+  // when the pipeline does not say.
+  int doubled_octave_inliers = -1;
   double score = NAN;      // the pipeline's confidence in [0, 1], NaN when it gives none
 };
 

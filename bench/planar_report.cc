@@ -43,6 +43,7 @@ void WriteTally(JsonWriter& json, const Tally& t) {
       .IntField("absent_decisions", t.absent_decisions)
       .IntField("extra_instances", t.extra_instances)
       .NumberField("score_ece", t.calibration.expected_calibration_error())
+      .NumberField("doubled_octave_inlier_share", t.doubled_octave_inlier_share())
       .BeginObject("stage_ms_per_image")
       .NumberField("features", Quotient(t.stage_sum.features_ms, t.scenes))
       .NumberField("match", Quotient(t.stage_sum.match_ms, t.scenes))

@@ -61,6 +61,7 @@ class SiftPipeline : public PlanarPipeline {
 
     t0 = std::chrono::steady_clock::now();
     std::vector<std::vector<cv::Point2f>> model_pts(models_.size()), scene_pts(models_.size());
+    std::vector<std::vector<int>> scene_keypoint(models_.size());  // per match, as scene_pts
     if (options_.inverted_search) {
       if (index_ == nullptr) return out;
       cv::Mat rows, dists;
@@ -72,6 +73,7 @@ class SiftPipeline : public PlanarPipeline {
             std::upper_bound(first_row_.begin(), first_row_.end(), row) - first_row_.begin() - 1;
         model_pts[m].push_back(models_[m].keypoints[row - first_row_[m]].pt);
         scene_pts[m].push_back(keypoints[i].pt);
+        scene_keypoint[m].push_back(i);
       }
     } else {
       const std::unique_ptr<cv::flann::Index> scene_index = BuildIndex(descriptors);
@@ -84,6 +86,7 @@ class SiftPipeline : public PlanarPipeline {
           const int row = rows.at<int>(i, 0);
           model_pts[m].push_back(models_[m].keypoints[i].pt);
           scene_pts[m].push_back(keypoints[row].pt);
+          scene_keypoint[m].push_back(row);
         }
       }
     }
@@ -103,6 +106,12 @@ class SiftPipeline : public PlanarPipeline {
       det.model = static_cast<int>(m);
       det.homography = cv::Matx33d(h);
       det.inliers = inliers;
+      // OpenCV packs the octave in KeyPoint::octave's low byte, -1 for the doubled input.
+      det.doubled_octave_inliers = 0;
+      for (int j = 0; j < inlier_mask.rows; ++j) {
+        const int octave = static_cast<signed char>(keypoints[scene_keypoint[m][j]].octave & 255);
+        det.doubled_octave_inliers += inlier_mask.at<uchar>(j) != 0 && octave < 0;
+      }
       out.present.push_back(det);
     }
     out.stages.verify_ms = MsSince(t0);

@@ -58,5 +58,35 @@ TEST(Tally, CornerErrorPerSplitIsOverThatSplitsRecognisedObjects) {
   EXPECT_TRUE(std::isnan(Tally{}.mean_corner_error_px("test")));
 }
 
+// Two shown objects: the first found twice (a right detection and one far off), the second only
+// far off. The share counts the first's best detection alone, and a detection that does not say
+// (-1) adds nothing.
+TEST(ScoreScene, DoubledOctaveShareIsOverTheBestDetectionsOfRecognisedObjects) {
+  Suite suite;
+  suite.threshold_px = 5;
+  suite.models = {{"a", cv::Mat(100, 100, CV_8UC1)}, {"b", cv::Mat(100, 100, CV_8UC1)}};
+  const cv::Matx33d identity = cv::Matx33d::eye();
+  const cv::Matx33d far_off(1, 0, 40, 0, 1, 0, 0, 0, 1);
+  Scene scene;
+  scene.objects = {{0, identity}, {1, identity}};
+  const auto detection = [](int model, const cv::Matx33d& h, int inliers, int doubled) {
+    Detection d;
+    d.model = model;
+    d.homography = h;
+    d.inliers = inliers;
+    d.doubled_octave_inliers = doubled;
+    return d;
+  };
+  Recognition recognition;
+  recognition.present = {detection(0, far_off, 50, 50), detection(0, identity, 10, 3),
+                         detection(1, far_off, 20, 20)};
+  Tally t = ScoreScene(suite, scene, recognition, 1, 1);
+  EXPECT_EQ(t.recognised, 1);
+  EXPECT_EQ(t.reporting_inliers, 10);
+  EXPECT_DOUBLE_EQ(t.doubled_octave_inlier_share(), 0.3);
+  recognition.present[1].doubled_octave_inliers = -1;
+  EXPECT_TRUE(std::isnan(ScoreScene(suite, scene, recognition, 1, 1).doubled_octave_inlier_share()));
+}
+
 }  // namespace
 }  // namespace bench
