@@ -34,15 +34,18 @@ std::vector<Point> Ours(const cv::Mat& gray, int max_points, const vision::Plana
   return points;
 }
 
-// SIFT's keypoints; from its octave 0 up only when `undoubled` (OpenCV packs the octave, -1 for
-// the doubled input, in the low byte of KeyPoint::octave).
-std::vector<Point> Sift(const cv::Ptr<cv::SIFT>& sift, const cv::Mat& gray, bool undoubled) {
+// SIFT's keypoints: all, and those from its octave 0 up (OpenCV packs the octave, -1 for the
+// doubled input, in the low byte of KeyPoint::octave).
+struct SiftPoints {
+  std::vector<Point> all, undoubled;
+};
+SiftPoints Sift(const cv::Ptr<cv::SIFT>& sift, const cv::Mat& gray) {
   std::vector<cv::KeyPoint> keypoints;
   sift->detect(gray, keypoints);
-  std::vector<Point> points;
+  SiftPoints points;
   for (const cv::KeyPoint& k : keypoints) {
-    if (undoubled && static_cast<signed char>(k.octave & 255) < 0) continue;
-    points.push_back({k.pt, k.size});
+    points.all.push_back({k.pt, k.size});
+    if (static_cast<signed char>(k.octave & 255) >= 0) points.undoubled.push_back({k.pt, k.size});
   }
   return points;
 }
@@ -132,21 +135,17 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
   doubled.upsample_max_pixels = std::numeric_limits<double>::infinity();
   const cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
   constexpr size_t kDetectors = kRepeatabilityDetectors.size();
-  // Detector d's points in `gray`, a model image or a scene.
-  const auto detect = [&](size_t d, const cv::Mat& gray, bool model) {
+  // Every detector's points in `gray`, a model image or a scene, in kRepeatabilityDetectors'
+  // order; SIFT detects once for both of its entries.
+  const auto detect = [&](const cv::Mat& gray, bool model) {
     const int max_points = model ? planar.max_model_features : planar.max_scene_features;
-    switch (d) {
-      case 0: return Ours(gray, max_points, planar);
-      case 1: return Ours(gray, max_points, doubled);
-      case 2: return Sift(sift, gray, false);
-      default: return Sift(sift, gray, true);
-    }
+    SiftPoints sift_points = Sift(sift, gray);
+    return std::array<std::vector<Point>, kDetectors>{
+        Ours(gray, max_points, planar), Ours(gray, max_points, doubled),
+        std::move(sift_points.all), std::move(sift_points.undoubled)};
   };
   std::vector<std::array<std::vector<Point>, kDetectors>> models;
-  for (const ModelImage& m : suite->models) {
-    models.emplace_back();
-    for (size_t d = 0; d < kDetectors; ++d) models.back()[d] = detect(d, m.gray, true);
-  }
+  for (const ModelImage& m : suite->models) models.push_back(detect(m.gray, true));
   std::vector<std::string> order;
   std::map<std::string, std::array<Sums, kDetectors>> sums;  // condition -> per detector
   for (const Scene& scene : suite->scenes) {
@@ -158,11 +157,12 @@ absl::StatusOr<std::vector<RepeatabilityRow>> RunRepeatability(const SyntheticOp
       progress << "[repeatability] " << scene.condition << "\n";
     }
     std::array<Sums, kDetectors>& condition = sums[scene.condition];
+    const std::array<std::vector<Point>, kDetectors> found = detect(scene.gray, false);
     for (size_t d = 0; d < kDetectors; ++d) {
       const std::vector<Point>& model = models[object.model][d];
       double inside = 0;
-      const double r = Repeatability(model, detect(d, scene.gray, false), object.homography,
-                                     model_size, scene.gray.size(), &inside);
+      const double r = Repeatability(model, found[d], object.homography, model_size,
+                                     scene.gray.size(), &inside);
       condition[d].Add(r, model.size(), inside);
     }
   }
