@@ -120,6 +120,8 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
         ours_with([](auto& o) { o.descriptor = vision::DescriptorKind::kMagnitude; })));
     pipelines.push_back(MakeZernikePipeline(
         "ours-frontal", ours_with([](auto& o) { o.simulated_directions = 0; })));
+    pipelines.push_back(MakeZernikePipeline(
+        "ours-unexposed", ours_with([](auto& o) { o.simulated_gains.clear(); })));
     pipelines.push_back(
         MakeZernikePipeline("ours-blobs", ours_with([](auto& o) { o.blob_share = 0.25; })));
     pipelines.push_back(MakeZernikePipeline("ours-doubled", ours_with([](auto& o) {

@@ -149,9 +149,9 @@ constexpr std::string_view kUsage =
     "  --quick             a reduced set of every suite (box, synthetic, graf, low_texture,\n"
     "                      lookalikes; no Oxford folders) for a smoke test\n"
     "  --ablation          also ours with LMedS, with MAGSAC, with Zernike magnitudes, learned\n"
-    "                      from the frontal image only (no simulated views), with blobs, with\n"
-    "                      every image also searched doubled (octave -1), and the paper with\n"
-    "                      our ratio test\n";
+    "                      without the tilted views, without the over-exposed views, with\n"
+    "                      blobs, with every image also searched doubled (octave -1), and the\n"
+    "                      paper with our ratio test\n";
 
 int Usage(std::string_view error) {
   std::cerr << "recog-bench: " << error << "\n" << kUsage;

@@ -402,6 +402,7 @@ PlanarOptions PaperOptions() {
   o.homography = HomographyMethod::kLmeds;
   o.ratio_test = 1.0f;
   o.simulated_directions = 0;
+  o.simulated_gains.clear();
   o.blob_share = 0;
   return o;
 }
@@ -456,6 +457,22 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     }
     if (!Describe(view_space, view_corners, view.to_model, std::sqrt(view.tilt), stop, &model,
                   &sensitivity_magnitude, &sensitivity_phase)) {
+      return absl::CancelledError("learning was cancelled");
+    }
+  }
+  // Over-exposed views: the corners clipping creates or moves. Their strongest corners also
+  // repeat frontal ones where nothing clips; keeping those measured better on the tuning split
+  // than spending the budget on changed corners only (docs/results.md, run 20).
+  for (const double gain : options.simulated_gains) {
+    if (stop && stop()) return absl::CancelledError("learning was cancelled");
+    cv::Mat exposed;
+    gray.convertTo(exposed, CV_8U, gain);  // saturates at 255, as a sensor does
+    const ScaleSpace view_space(exposed, SpaceOptions(options));
+    if (!Describe(view_space,
+                  InterestPoints(view_space, options.max_view_features, options.blob_share,
+                                 BlobBudget::kOfCornerLimit),
+                  cv::Matx23d(1, 0, 0, 0, 1, 0), 1, stop, &model, &sensitivity_magnitude,
+                  &sensitivity_phase)) {
       return absl::CancelledError("learning was cancelled");
     }
   }

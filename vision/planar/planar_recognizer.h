@@ -6,6 +6,7 @@
 
 #include <array>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,12 @@ struct PlanarOptions {
   double simulated_tilt = 2.0;
   int simulated_directions = 5;
   int max_view_features = 300;
+  // Photometric view simulation at learning: the model image over-exposed by each of these gains
+  // (clipped at white, as a sensor saturates), at most `max_view_features` corners each. Saturation
+  // erases and moves corners, which no descriptor can be invariant to: a scene under gain 2 showed
+  // 14 of aero1's 474 model corners again. Half a stop and one stop over by default, chosen on the
+  // tuning split (docs/results.md, run 20); empty: none (the paper).
+  std::vector<double> simulated_gains = {std::numbers::sqrt2, 2.0};
   // Images (model or scene) of at most this many pixels are also searched at twice their
   // resolution (ScaleSpaceOptions::upsample_max_pixels), for corners half as large. 0, never, by
   // default: doubling every image found 5 more objects of 780 but made 4 false positives, at 3.1

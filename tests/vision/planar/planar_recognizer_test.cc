@@ -1,5 +1,6 @@
 #include "vision/planar/planar_recognizer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -129,10 +130,12 @@ cv::Mat PasteAntiAliased(const cv::Mat& background, const cv::Mat& model, const 
 
 TEST(LearnPlanarModel, SimulatedViewsAddFeaturesInModelPixels) {
   const cv::Mat image = Texture(320, 240, 71);
-  PlanarOptions frontal;
+  PlanarOptions tilted;
+  tilted.simulated_gains.clear();  // geometric views only
+  PlanarOptions frontal = tilted;
   frontal.simulated_directions = 0;
   const auto only_frontal = LearnPlanarModel(image, 0.2, frontal);
-  const auto with_views = LearnPlanarModel(image, 0.2, {});
+  const auto with_views = LearnPlanarModel(image, 0.2, tilted);
   ASSERT_TRUE(only_frontal.ok() && with_views.ok());
   const size_t n = only_frontal->features.size();
   ASSERT_GT(with_views->features.size(), n + 100);
@@ -172,6 +175,53 @@ TEST(RecognizePlanar, FindsAViewTiltedBySixtyDegrees) {
     ASSERT_EQ(PresentCount(*result, 0), 1);
     EXPECT_LT(MeanCornerError(result->detections[0], h, 320, 240), 3.0);
   }
+}
+
+// Each over-exposed view adds at most max_view_features features, after the geometric views'.
+TEST(LearnPlanarModel, OverExposedViewsAddFeaturesAfterTheGeometricOnes) {
+  const cv::Mat image = Texture(320, 240, 73);
+  PlanarOptions unexposed;
+  unexposed.simulated_gains.clear();
+  const auto without = LearnPlanarModel(image, 0.2, unexposed);
+  PlanarOptions one_stop;
+  one_stop.simulated_gains = {2.0};
+  const auto with = LearnPlanarModel(image, 0.2, one_stop);
+  ASSERT_TRUE(without.ok() && with.ok());
+  const size_t n = without->features.size();
+  ASSERT_GT(with->features.size(), n + 100);
+  EXPECT_LE(with->features.size(), n + one_stop.max_view_features);
+  for (size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(with->features[i].phase_descriptor, without->features[i].phase_descriptor);
+  }
+  // The paper learns no exposed view.
+  EXPECT_TRUE(PaperOptions().simulated_gains.empty());
+}
+
+// One stop over-exposed, clipped at white: the corners of the picture's bright half are gone or
+// moved, and those the over-exposed views learned are found instead.
+TEST(RecognizePlanar, FindsAnOverExposedView) {
+  PlanarOptions unexposed;
+  unexposed.simulated_gains.clear();
+  const cv::Mat centre = (cv::Mat_<double>(3, 3) << 1, 0, -160, 0, 1, -120, 0, 0, 1);
+  const cv::Mat h = Similarity(1.0, 30, 320, 240) * centre;
+  int found_with = 0, found_without = 0, inliers_with = 0, inliers_without = 0;
+  for (uint32_t seed : {91u, 93u, 95u, 97u}) {
+    const cv::Mat model = Texture(320, 240, seed);
+    const cv::Mat scene = Scene(model, h, seed + 1, 2.0);
+    for (const bool exposed : {true, false}) {
+      const PlanarOptions options = exposed ? PlanarOptions{} : unexposed;
+      const auto result = RecognizePlanar(*CatalogueOf({model}, options), scene, options);
+      ASSERT_TRUE(result.ok()) << result.status();
+      const bool found = PresentCount(*result, 0) == 1;
+      (exposed ? found_with : found_without) += found;
+      (exposed ? inliers_with : inliers_without) += result->detections[0].inliers;
+      if (exposed && found) {
+        EXPECT_LT(MeanCornerError(result->detections[0], h, 320, 240), 3.0) << "seed " << seed;
+      }
+    }
+  }
+  EXPECT_EQ(found_with, 4);
+  EXPECT_GT(inliers_with, 2 * inliers_without);
 }
 
 TEST(LearnPlanarModel, RejectsBadInput) {
