@@ -462,9 +462,13 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   }
   // Over-exposed views: the corners clipping creates or moves. Their strongest corners also
   // repeat frontal ones where nothing clips; keeping those measured better on the tuning split
-  // than spending the budget on changed corners only (docs/results.md, run 20).
+  // than spending the budget on changed corners only (docs/results.md, run 20). A view that clips
+  // no pixel is the frontal image times the gain, which the descriptor is invariant to: skipped.
+  double brightest = 0;
+  cv::minMaxLoc(gray, nullptr, &brightest);
   for (const double gain : options.simulated_gains) {
     if (stop && stop()) return absl::CancelledError("learning was cancelled");
+    if (brightest * gain <= 255) continue;
     cv::Mat exposed;
     gray.convertTo(exposed, CV_8U, gain);  // saturates at 255, as a sensor does
     const ScaleSpace view_space(exposed, SpaceOptions(options));

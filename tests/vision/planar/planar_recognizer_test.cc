@@ -177,7 +177,8 @@ TEST(RecognizePlanar, FindsAViewTiltedBySixtyDegrees) {
   }
 }
 
-// Each over-exposed view adds at most max_view_features features, after the geometric views'.
+// Each over-exposed view that clips some pixel adds at most max_view_features features, after the
+// geometric views'.
 TEST(LearnPlanarModel, OverExposedViewsAddFeaturesAfterTheGeometricOnes) {
   const cv::Mat image = Texture(320, 240, 73);
   PlanarOptions unexposed;
@@ -193,6 +194,13 @@ TEST(LearnPlanarModel, OverExposedViewsAddFeaturesAfterTheGeometricOnes) {
   for (size_t i = 0; i < n; ++i) {
     EXPECT_EQ(with->features[i].phase_descriptor, without->features[i].phase_descriptor);
   }
+  // A picture the gain clips nowhere: the view would repeat the frontal features.
+  cv::Mat dark;
+  image.convertTo(dark, CV_8U, 0.45);  // at most 115: times 2 is still below white
+  const auto dark_without = LearnPlanarModel(dark, 0.2, unexposed);
+  const auto dark_with = LearnPlanarModel(dark, 0.2, one_stop);
+  ASSERT_TRUE(dark_without.ok() && dark_with.ok());
+  EXPECT_EQ(dark_with->features.size(), dark_without->features.size());
   // The paper learns no exposed view.
   EXPECT_TRUE(PaperOptions().simulated_gains.empty());
 }
@@ -204,23 +212,21 @@ TEST(RecognizePlanar, FindsAnOverExposedView) {
   unexposed.simulated_gains.clear();
   const cv::Mat centre = (cv::Mat_<double>(3, 3) << 1, 0, -160, 0, 1, -120, 0, 0, 1);
   const cv::Mat h = Similarity(1.0, 30, 320, 240) * centre;
-  int found_with = 0, found_without = 0, inliers_with = 0, inliers_without = 0;
+  // Without the views the four objects keep less than half the inliers (a third when written).
+  int inliers_with = 0, inliers_without = 0;
   for (uint32_t seed : {91u, 93u, 95u, 97u}) {
+    SCOPED_TRACE(testing::Message() << "seed " << seed);
     const cv::Mat model = Texture(320, 240, seed);
     const cv::Mat scene = Scene(model, h, seed + 1, 2.0);
-    for (const bool exposed : {true, false}) {
-      const PlanarOptions options = exposed ? PlanarOptions{} : unexposed;
-      const auto result = RecognizePlanar(*CatalogueOf({model}, options), scene, options);
-      ASSERT_TRUE(result.ok()) << result.status();
-      const bool found = PresentCount(*result, 0) == 1;
-      (exposed ? found_with : found_without) += found;
-      (exposed ? inliers_with : inliers_without) += result->detections[0].inliers;
-      if (exposed && found) {
-        EXPECT_LT(MeanCornerError(result->detections[0], h, 320, 240), 3.0) << "seed " << seed;
-      }
-    }
+    const auto with = RecognizePlanar(*CatalogueOf({model}, {}), scene, {});
+    ASSERT_TRUE(with.ok()) << with.status();
+    ASSERT_EQ(PresentCount(*with, 0), 1);
+    EXPECT_LT(MeanCornerError(with->detections[0], h, 320, 240), 3.0);
+    inliers_with += with->detections[0].inliers;
+    const auto without = RecognizePlanar(*CatalogueOf({model}, unexposed), scene, unexposed);
+    ASSERT_TRUE(without.ok()) << without.status();
+    inliers_without += without->detections[0].inliers;
   }
-  EXPECT_EQ(found_with, 4);
   EXPECT_GT(inliers_with, 2 * inliers_without);
 }
 
