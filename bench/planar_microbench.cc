@@ -154,11 +154,19 @@ void BM_OursBlobsRecognize(benchmark::State& state) { OursRecognize(state, WithB
 void BM_PaperFeatures(benchmark::State& state) { OursFeatures(state, vision::PaperOptions()); }
 void BM_PaperRecognize(benchmark::State& state) { OursRecognize(state, vision::PaperOptions()); }
 
-// Learning box.png, and the interest points alone: the difference is descriptor work, 4/5 of which
-// measures the stability the paper's vote needs (moments at 4 displaced positions).
+// Learning box.png, with and without its over-exposed views, and its interest points alone:
+// learning's cost beyond the points is descriptor work, 4/5 of which measures the stability the
+// paper's vote needs (moments at 4 displaced positions).
 void BM_OursLearn(benchmark::State& state) {
   for (auto _ : state) {
     benchmark::DoNotOptimize(vision::LearnPlanarModel(Data().model, 0.2));
+  }
+}
+void BM_OursLearnUnexposed(benchmark::State& state) {
+  vision::PlanarOptions unexposed;
+  unexposed.simulated_gains.clear();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(vision::LearnPlanarModel(Data().model, 0.2, unexposed));
   }
 }
 void BM_OursLearnKeypointsOnly(benchmark::State& state) {
@@ -187,6 +195,7 @@ void BM_RefusePngBomb(benchmark::State& state) {
 
 BENCHMARK(BM_RefusePngBomb)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_OursLearn)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursLearnUnexposed)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursLearnKeypointsOnly)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftDetectCompute)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SiftRecognize)->Unit(benchmark::kMillisecond);

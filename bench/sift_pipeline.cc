@@ -60,8 +60,9 @@ class SiftPipeline : public PlanarPipeline {
     if (keypoints.size() < 2) return out;
 
     t0 = std::chrono::steady_clock::now();
-    std::vector<std::vector<cv::Point2f>> model_pts(models_.size()), scene_pts(models_.size());
-    std::vector<std::vector<int>> scene_keypoint(models_.size());  // per match, as scene_pts
+    // Per model, its matches: model points and the scene keypoints they matched.
+    std::vector<std::vector<cv::Point2f>> model_pts(models_.size());
+    std::vector<std::vector<int>> scene_keypoint(models_.size());
     if (options_.inverted_search) {
       if (index_ == nullptr) return out;
       cv::Mat rows, dists;
@@ -72,7 +73,6 @@ class SiftPipeline : public PlanarPipeline {
         const size_t m =
             std::upper_bound(first_row_.begin(), first_row_.end(), row) - first_row_.begin() - 1;
         model_pts[m].push_back(models_[m].keypoints[row - first_row_[m]].pt);
-        scene_pts[m].push_back(keypoints[i].pt);
         scene_keypoint[m].push_back(i);
       }
     } else {
@@ -85,7 +85,6 @@ class SiftPipeline : public PlanarPipeline {
           if (!Passes(rows, dists, i)) continue;
           const int row = rows.at<int>(i, 0);
           model_pts[m].push_back(models_[m].keypoints[i].pt);
-          scene_pts[m].push_back(keypoints[row].pt);
           scene_keypoint[m].push_back(row);
         }
       }
@@ -96,8 +95,10 @@ class SiftPipeline : public PlanarPipeline {
     for (size_t m = 0; m < models_.size(); ++m) {
       // Fewer matches than min_inliers can never pass; find_object does not fit those either.
       if (model_pts[m].size() < static_cast<size_t>(std::max(4, options_.min_inliers))) continue;
+      std::vector<cv::Point2f> scene_pts;
+      for (int k : scene_keypoint[m]) scene_pts.push_back(keypoints[k].pt);
       cv::Mat inlier_mask;
-      const cv::Mat h = cv::findHomography(model_pts[m], scene_pts[m], cv::RANSAC,
+      const cv::Mat h = cv::findHomography(model_pts[m], scene_pts, cv::RANSAC,
                                            options_.ransac_threshold_px, inlier_mask);
       if (h.empty()) continue;
       const int inliers = cv::countNonZero(inlier_mask);

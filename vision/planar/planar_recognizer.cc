@@ -317,6 +317,9 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
 }
 
 // Of what PlanarOptions::blob_share is a share.
+// The map from the frontal image, or an over-exposed copy of it, to model pixels.
+const cv::Matx23d kNoWarp(1, 0, 0, 0, 1, 0);
+
 enum class BlobBudget {
   kOfCornerLimit,   // max_corners: when learning
   kOfCornersFound,  // the corners found: in a scene
@@ -434,8 +437,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
         "model image has too little texture: ", corners.size(), " interest points, at least ",
         options.min_inliers, " are needed"));
   }
-  if (!Describe(space, corners, cv::Matx23d(1, 0, 0, 0, 1, 0), 1, stop, &model,
-                &sensitivity_magnitude, &sensitivity_phase)) {
+  if (!Describe(space, corners, kNoWarp, 1, stop, &model, &sensitivity_magnitude,
+                &sensitivity_phase)) {
     return absl::CancelledError("learning was cancelled");
   }
   // Simulated tilted views: their corners, described in the view and placed in model pixels.
@@ -475,8 +478,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     if (!Describe(view_space,
                   InterestPoints(view_space, options.max_view_features, options.blob_share,
                                  BlobBudget::kOfCornerLimit),
-                  cv::Matx23d(1, 0, 0, 0, 1, 0), 1, stop, &model, &sensitivity_magnitude,
-                  &sensitivity_phase)) {
+                  kNoWarp, 1, stop, &model, &sensitivity_magnitude, &sensitivity_phase)) {
       return absl::CancelledError("learning was cancelled");
     }
   }
