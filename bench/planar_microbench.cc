@@ -143,10 +143,12 @@ void OursRecognize(benchmark::State& state, const vision::PlanarOptions& options
 
 void BM_OursFeatures(benchmark::State& state) { OursFeatures(state, vision::PlanarOptions{}); }
 void BM_OursRecognize(benchmark::State& state) { OursRecognize(state, vision::PlanarOptions{}); }
-// recog-bench planar --ablation's ours-blobs: blobs beside the corners (a quarter of the corner limit).
+// recog-bench planar --ablation's ours-blobs: blobs beside the corners (a quarter of the corner
+// limit when learning, 2 per 64-pixel square in a scene).
 vision::PlanarOptions WithBlobs() {
   vision::PlanarOptions options;
-  options.blob_share = 0.25;
+  options.model_blob_share = 0.25;
+  options.scene_blobs_per_cell = 2;
   return options;
 }
 void BM_OursBlobsFeatures(benchmark::State& state) { OursFeatures(state, WithBlobs()); }

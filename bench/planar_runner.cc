@@ -123,7 +123,10 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
     pipelines.push_back(MakeZernikePipeline(
         "ours-unexposed", ours_with([](auto& o) { o.simulated_gains.clear(); })));
     pipelines.push_back(
-        MakeZernikePipeline("ours-blobs", ours_with([](auto& o) { o.blob_share = 0.25; })));
+        MakeZernikePipeline("ours-blobs", ours_with([](auto& o) {
+          o.model_blob_share = 0.25;
+          o.scene_blobs_per_cell = 2;
+        })));
     pipelines.push_back(MakeZernikePipeline("ours-doubled", ours_with([](auto& o) {
       o.upsample_max_pixels = std::numeric_limits<double>::infinity();
     })));

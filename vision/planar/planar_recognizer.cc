@@ -39,6 +39,9 @@ constexpr int kFlannChecks = 128;
 // query cannot tell them apart.
 constexpr int kNeighbours = 6;
 constexpr double kCopyDistance = 0.5;
+// The side of the squares a scene's blob budget is counted in (PlanarOptions::scene_blobs_per_cell),
+// scene pixels. 128 measured worse on the low-texture suite (docs/results.md, run 23).
+constexpr int kSceneBlobCell = 64;
 constexpr uint64_t kFlannSeed = 0x2001;
 // Two features of one model show the same point of the object (one from the frontal image, one
 // from a simulated view, or one corner at two levels) when they are at most this far apart:
@@ -316,14 +319,8 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
   return guided;
 }
 
-// Of what PlanarOptions::blob_share is a share.
 // The map from the frontal image, or an over-exposed copy of it, to model pixels.
 const cv::Matx23d kNoWarp(1, 0, 0, 0, 1, 0);
-
-enum class BlobBudget {
-  kOfCornerLimit,   // max_corners: when learning
-  kOfCornersFound,  // the corners found: in a scene
-};
 
 // The scale space `options` ask for.
 ScaleSpaceOptions SpaceOptions(const PlanarOptions& options) {
@@ -332,18 +329,26 @@ ScaleSpaceOptions SpaceOptions(const PlanarOptions& options) {
   return space;
 }
 
-// The strongest `max_corners` corners, then the strongest blobs that repeat none of them, at most
-// blob_share of what `budget` says.
+// The strongest `max_corners` corners, then the strongest blobs `blobs` allows that repeat none
+// of them.
 std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
-                                          double blob_share, BlobBudget budget) {
+                                          const BlobBudget& blobs) {
   std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
-  const double of = budget == BlobBudget::kOfCornerLimit ? max_corners : points.size();
-  const int max_blobs = static_cast<int>(std::lround(blob_share * of));
-  if (max_blobs > 0) {
-    const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(max_blobs, kSupport, points);
-    points.insert(points.end(), blobs.begin(), blobs.end());
+  if (blobs.max_blobs > 0 && blobs.max_per_cell > 0) {
+    const std::vector<ScaleKeypoint> found = space.DetectBlobs(blobs, kSupport, points);
+    points.insert(points.end(), found.begin(), found.end());
   }
   return points;
+}
+
+// Blobs when learning from an image whose corners are limited to `max_corners`.
+BlobBudget ModelBlobs(const PlanarOptions& options, int max_corners) {
+  return {.max_blobs = static_cast<int>(std::lround(options.model_blob_share * max_corners))};
+}
+
+// Blobs in a scene.
+BlobBudget SceneBlobs(const PlanarOptions& options) {
+  return {.max_per_cell = options.scene_blobs_per_cell, .cell_size = kSceneBlobCell};
 }
 
 // A later instance of an object overlapping an earlier one by more than this share of the smaller
@@ -395,8 +400,8 @@ struct PlanarCatalogue::Index {
 
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
                                                  const PlanarOptions& options) {
-  return InterestPoints(ScaleSpace(gray, SpaceOptions(options)), max_corners, options.blob_share,
-                        BlobBudget::kOfCornerLimit);
+  return InterestPoints(ScaleSpace(gray, SpaceOptions(options)), max_corners,
+                        ModelBlobs(options, max_corners));
 }
 
 PlanarOptions PaperOptions() {
@@ -406,7 +411,8 @@ PlanarOptions PaperOptions() {
   o.ratio_test = 1.0f;
   o.simulated_directions = 0;
   o.simulated_gains.clear();
-  o.blob_share = 0;
+  o.model_blob_share = 0;
+  o.scene_blobs_per_cell = 0;
   return o;
 }
 
@@ -430,8 +436,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray, SpaceOptions(options));
   const std::vector<ScaleKeypoint> corners =
-      InterestPoints(space, options.max_model_features, options.blob_share,
-                     BlobBudget::kOfCornerLimit);
+      InterestPoints(space, options.max_model_features,
+                     ModelBlobs(options, options.max_model_features));
   if (static_cast<int>(corners.size()) < options.min_inliers) {
     return absl::InvalidArgumentError(absl::StrCat(
         "model image has too little texture: ", corners.size(), " interest points, at least ",
@@ -449,8 +455,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     const ScaleSpace view_space(view.gray, SpaceOptions(options));
     std::vector<ScaleKeypoint> view_corners;
     for (const ScaleKeypoint& k :
-         InterestPoints(view_space, options.max_model_features, options.blob_share,
-                        BlobBudget::kOfCornerLimit)) {
+         InterestPoints(view_space, options.max_model_features,
+                        ModelBlobs(options, options.max_model_features))) {
       if (static_cast<int>(view_corners.size()) >= options.max_view_features) break;
       const int x = std::clamp(static_cast<int>(std::lround(k.x)), 0, view.inside.cols - 1);
       const int y = std::clamp(static_cast<int>(std::lround(k.y)), 0, view.inside.rows - 1);
@@ -476,8 +482,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     gray.convertTo(exposed, CV_8U, gain);  // saturates at 255, as a sensor does
     const ScaleSpace view_space(exposed, SpaceOptions(options));
     if (!Describe(view_space,
-                  InterestPoints(view_space, options.max_view_features, options.blob_share,
-                                 BlobBudget::kOfCornerLimit),
+                  InterestPoints(view_space, options.max_view_features,
+                                 ModelBlobs(options, options.max_view_features)),
                   kNoWarp, 1, stop, &model, &sensitivity_magnitude, &sensitivity_phase)) {
       return absl::CancelledError("learning was cancelled");
     }
@@ -559,8 +565,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   auto start = std::chrono::steady_clock::now();
   const ScaleSpace space(gray, SpaceOptions(options));
   const std::vector<ScaleKeypoint> corners =
-      InterestPoints(space, options.max_scene_features, options.blob_share,
-                     BlobBudget::kOfCornersFound);
+      InterestPoints(space, options.max_scene_features, SceneBlobs(options));
   if (stopped()) return cancelled();
   const PlanarCatalogue::Index& index = catalogue.index();
   cv::Mat queries(static_cast<int>(corners.size()), DescriptorSize(options.descriptor), CV_32F);

@@ -33,14 +33,14 @@ struct PlanarOptions {
   int max_scene_features = 2000;   // strongest corners kept in a scene
   int max_model_features = 1000;   // strongest corners kept when learning
   // Blobs (scale-space Laplacian extrema) kept beside the corners, so that objects with few corners
-  // (dots, soft shapes, blurred prints) still have interest points: when learning, at most this
-  // share of max_model_features (a model with few corners needs its blobs most, and is learned
-  // once); in a scene, at most this share of the corners found there (scenes have far fewer than
-  // max_scene_features, and every scene feature costs a nearest-neighbour search). 0, corners
-  // only, by default: at 0.25 the bench found 3 more objects of 780 (tilt 70 degrees 9 -> 12 of
-  // 20) but lost one at scale 1.5 and made a false positive, at 1.4 times the time
-  // (docs/results.md, run 16, recog-bench planar --ablation: ours-blobs).
-  double blob_share = 0;
+  // (dots, soft shapes, blurred prints) still have interest points. When learning, at most
+  // model_blob_share * max_model_features of them (a model with few corners needs its blobs
+  // most, and is learned once). In a scene, at most scene_blobs_per_cell in each 64-pixel square:
+  // a budget per region, because a share of the whole scene went to the clutter's strong blobs
+  // and left a low-contrast object none (docs/results.md, run 23). 0 and 0, corners only, by
+  // default: see docs/results.md for the runs (recog-bench planar --ablation: ours-blobs).
+  double model_blob_share = 0;
+  int scene_blobs_per_cell = 0;
   float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables
   double inlier_threshold_px = 4;  // reprojection distance of an inlier, scene pixels
   int min_inliers = 8;
@@ -72,7 +72,7 @@ PlanarOptions PaperOptions();
 
 // The interest points the recogniser describes in `gray` (CV_8UC1) under `options`: the strongest
 // `max_corners` corners (options.max_model_features when learning, max_scene_features in a scene),
-// then the strongest blobs, at most blob_share * max_corners of them. For evaluation: recog-bench
+// then the strongest blobs, at most model_blob_share * max_corners of them. For evaluation: recog-bench
 // repeatability.
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
                                                  const PlanarOptions& options = {});

@@ -164,7 +164,7 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
   return corners;
 }
 
-std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double border,
+std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(const BlobBudget& budget, double border,
                                                    const std::vector<ScaleKeypoint>& taken) const {
   std::vector<ScaleKeypoint> blobs;
   const int levels = options_.levels_per_octave;
@@ -238,20 +238,43 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(int max_keypoints, double bor
   // One blob is often an extremum at the last level of an octave and the first of the next, and a
   // small dot is a corner too: a scene's point and a model's would then pair twice and count as
   // two inliers. A blob is dropped when a stronger one or a taken point lies at a neighbouring
-  // scale within half the smaller scale.
+  // scale within half the smaller scale. Kept and taken points are filed by budget cell, so that
+  // a blob is compared with the points within its reach only (a scene has thousands of each).
   KeepStrongest(std::numeric_limits<int>::max(), &blobs);
   const double neighbouring_scales = std::pow(2.0, 1.0 / levels) * 1.05;
-  const auto repeats = [&](const ScaleKeypoint& b, const std::vector<ScaleKeypoint>& points) {
-    return std::any_of(points.begin(), points.end(), [&](const ScaleKeypoint& k) {
-      const double ratio = std::max(b.sigma, k.sigma) / std::min(b.sigma, k.sigma);
-      return ratio <= neighbouring_scales &&
-             std::hypot(b.x - k.x, b.y - k.y) <= 0.5 * std::min(b.sigma, k.sigma);
-    });
+  const double cell = std::max(1, budget.cell_size);
+  const cv::Mat& base = image(first_octave(), 0);
+  const int cols = static_cast<int>(std::ceil(ToInput(base.cols, first_octave()) / cell));
+  const int rows = static_cast<int>(std::ceil(ToInput(base.rows, first_octave()) / cell));
+  const auto column = [&](double x) { return std::clamp(static_cast<int>(x / cell), 0, cols - 1); };
+  const auto row = [&](double y) { return std::clamp(static_cast<int>(y / cell), 0, rows - 1); };
+  std::vector<std::vector<const ScaleKeypoint*>> filed(static_cast<size_t>(cols) * rows);
+  std::vector<int> kept_in_cell(filed.size(), 0);
+  for (const ScaleKeypoint& k : taken) filed[row(k.y) * cols + column(k.x)].push_back(&k);
+  const auto repeats = [&](const ScaleKeypoint& b) {
+    const double reach = 0.5 * b.sigma;  // the larger of the two distances a repeat may be at
+    for (int cy = row(b.y - reach); cy <= row(b.y + reach); ++cy) {
+      for (int cx = column(b.x - reach); cx <= column(b.x + reach); ++cx) {
+        for (const ScaleKeypoint* k : filed[cy * cols + cx]) {
+          const double ratio = std::max(b.sigma, k->sigma) / std::min(b.sigma, k->sigma);
+          if (ratio <= neighbouring_scales &&
+              std::hypot(b.x - k->x, b.y - k->y) <= 0.5 * std::min(b.sigma, k->sigma)) {
+            return true;
+          }
+        }
+      }
+    }
+    return false;
   };
   std::vector<ScaleKeypoint> distinct;
+  distinct.reserve(std::min<size_t>(blobs.size(), std::max(0, budget.max_blobs)));  // `filed` points into it
   for (const ScaleKeypoint& b : blobs) {
-    if (static_cast<int>(distinct.size()) >= max_keypoints) break;
-    if (!repeats(b, distinct) && !repeats(b, taken)) distinct.push_back(b);
+    if (static_cast<int>(distinct.size()) >= budget.max_blobs) break;
+    const int c = row(b.y) * cols + column(b.x);
+    if (kept_in_cell[c] >= budget.max_per_cell || repeats(b)) continue;
+    distinct.push_back(b);
+    filed[c].push_back(&distinct.back());
+    ++kept_in_cell[c];
   }
   return distinct;
 }

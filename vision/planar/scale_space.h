@@ -5,6 +5,7 @@
 #ifndef RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_
 #define RECOGNITION_VISION_PLANAR_SCALE_SPACE_H_
 
+#include <limits>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -32,6 +33,14 @@ struct ScaleKeypoint {
   float response = 0;
   int octave = 0;
   int level = 0;
+};
+
+// How many blobs ScaleSpace::DetectBlobs keeps, strongest first: at most `max_blobs` in all and
+// `max_per_cell` in each square of `cell_size` input pixels (cells from the image's top left).
+struct BlobBudget {
+  int max_blobs = std::numeric_limits<int>::max();
+  int max_per_cell = std::numeric_limits<int>::max();
+  int cell_size = 64;
 };
 
 // The smoothed octave images descriptors sample from, and the corners found in them.
@@ -65,11 +74,11 @@ class ScaleSpace {
 
   // Blobs: extrema (either sign) of the scale-normalised Laplacian over the 3x3x3 neighbourhood in
   // space and neighbouring levels, at least min_blob_response strong and not elongated along an
-  // edge (Hessian ratio test, Lowe 2004), strongest first, at most `max_keypoints`, at least
-  // `border` sigmas inside the image. A blob that repeats a stronger one or a point of `taken`
-  // (the same place, within half the smaller scale, at a neighbouring scale) is left out. `sigma`
-  // is the level's integration scale, as for corners, so both kinds are described alike.
-  std::vector<ScaleKeypoint> DetectBlobs(int max_keypoints, double border,
+  // edge (Hessian ratio test, Lowe 2004), strongest first within `budget`, at least `border` sigmas
+  // inside the image. A blob that repeats a stronger one or a point of `taken` (the same place,
+  // within half the smaller scale, at a neighbouring scale) is left out. `sigma` is the level's
+  // integration scale, as for corners, so both kinds are described alike.
+  std::vector<ScaleKeypoint> DetectBlobs(const BlobBudget& budget, double border,
                                          const std::vector<ScaleKeypoint>& taken = {}) const;
 
  private:

@@ -514,7 +514,8 @@ TEST(RecognizePlanar, LookalikeThatLearnedOtherPointsOfTheSharedHalfIsNotReporte
   cv::Mat second = first.clone();
   other(cv::Rect(200, 0, 200, 400)).copyTo(second(cv::Rect(200, 0, 200, 400)));
   PlanarOptions options;
-  options.blob_share = 0.25;
+  options.model_blob_share = 0.25;
+  options.scene_blobs_per_cell = 2;
   const auto catalogue = CatalogueOf({first, second}, options);
   for (int shown = 0; shown < 2; ++shown) {
     const cv::Mat scene = Scene(shown == 0 ? first : second, Similarity(0.9, 25, 160, 40), 103);

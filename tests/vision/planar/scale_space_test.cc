@@ -124,7 +124,7 @@ TEST(ScaleSpace, BlobsSitOnDotsAtTheirScaleNotOnABarNorOnTakenPoints) {
   cv::Mat gray;
   cv::Mat(image + noise).convertTo(gray, CV_8U);
   const ScaleSpace space(gray);
-  const std::vector<ScaleKeypoint> blobs = space.DetectBlobs(100, 1.0);
+  const std::vector<ScaleKeypoint> blobs = space.DetectBlobs({.max_blobs = 100}, 1.0);
   for (const cv::Point2d& c : dots) {
     int found = 0;
     for (const ScaleKeypoint& b : blobs) {
@@ -143,13 +143,52 @@ TEST(ScaleSpace, BlobsSitOnDotsAtTheirScaleNotOnABarNorOnTakenPoints) {
     if (std::hypot(b.x - dots[0].x, b.y - dots[0].y) <= 0.5) taken = b;
   }
   taken.x += 1;
-  for (const ScaleKeypoint& b : space.DetectBlobs(100, 1.0, {taken})) {
+  for (const ScaleKeypoint& b : space.DetectBlobs({.max_blobs = 100}, 1.0, {taken})) {
     EXPECT_GT(std::hypot(b.x - dots[0].x, b.y - dots[0].y), 0.5 * b.sigma);
   }
   for (const ScaleKeypoint& b : blobs) {
     const bool on_bar = b.y > 160 && b.y < 184 && b.x > 60 && b.x < 260;
     EXPECT_FALSE(on_bar) << "blob on the bar at " << b.x << ", " << b.y;
   }
+}
+
+// A budget per cell keeps a faint dot alone in its cell, which a budget for the whole image
+// spends on the strong dots elsewhere: the scene's low-contrast object against bright clutter.
+TEST(ScaleSpace, BlobBudgetPerCellKeepsTheFaintDotOfAnEmptyCell) {
+  cv::Mat image(128, 256, CV_32F, cv::Scalar(60));
+  const std::vector<cv::Point2d> strong = {{20, 30}, {60, 30}, {100, 30}, {20, 90}, {60, 90}, {100, 90}};
+  const cv::Point2d faint(190, 64);
+  const double s = 4.0;
+  auto add_dot = [&](const cv::Point2d& c, double amplitude) {
+    for (int y = 0; y < image.rows; ++y) {
+      for (int x = 0; x < image.cols; ++x) {
+        const double r2 = (x - c.x) * (x - c.x) + (y - c.y) * (y - c.y);
+        image.at<float>(y, x) += static_cast<float>(amplitude * std::exp(-r2 / (2 * s * s)));
+      }
+    }
+  };
+  for (size_t i = 0; i < strong.size(); ++i) add_dot(strong[i], 120 + 10 * i);
+  add_dot(faint, 40);
+  cv::Mat gray;
+  image.convertTo(gray, CV_8U);
+  const ScaleSpace space(gray);
+  auto near = [](const std::vector<ScaleKeypoint>& blobs, const cv::Point2d& c) {
+    return std::count_if(blobs.begin(), blobs.end(), [&](const ScaleKeypoint& b) {
+      return std::hypot(b.x - c.x, b.y - c.y) <= 1.0;
+    });
+  };
+  EXPECT_EQ(near(space.DetectBlobs({.max_blobs = 100}, 1.0), faint), 1) << "the faint dot is a blob";
+  EXPECT_EQ(near(space.DetectBlobs({.max_blobs = 3}, 1.0), faint), 0)
+      << "the strongest three are the strong dots";
+
+  const std::vector<ScaleKeypoint> per_cell =
+      space.DetectBlobs({.max_per_cell = 2, .cell_size = 128}, 1.0);
+  EXPECT_EQ(near(per_cell, faint), 1);
+  const auto in_left_cell = std::count_if(per_cell.begin(), per_cell.end(),
+                                          [](const ScaleKeypoint& b) { return b.x < 128; });
+  EXPECT_EQ(in_left_cell, 2);
+  // The two kept there are the strongest: the last two dots drawn.
+  EXPECT_EQ(near(per_cell, strong[5]) + near(per_cell, strong[4]), 2);
 }
 
 }  // namespace
