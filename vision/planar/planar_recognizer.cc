@@ -203,6 +203,35 @@ bool SamePoint(const PlanarCatalogue& catalogue, std::pair<int, int> a, std::pai
          std::max(kSamePointPx, kSamePointScales * std::max(fa.scale, fb.scale));
 }
 
+// How many of a fit's inliers are distinct points. An inlier within kSamePointPx of another one
+// both on the model and in the scene is that point found again (one corner at neighbouring
+// scales, or from a simulated view), not more evidence: 4 points found 2 or 3 times each fit a
+// homography exactly and counted 10 inliers (docs/results.md, run 23).
+int DistinctInliers(const std::vector<Point2d>& model_points,
+                    const std::vector<Point2d>& scene_points, const std::vector<uint8_t>& mask) {
+  std::vector<int> inliers;
+  for (int i = 0; i < static_cast<int>(mask.size()); ++i) {
+    if (mask[i]) inliers.push_back(i);
+  }
+  // In order of scene x, each inlier is compared with the earlier ones at most kSamePointPx left.
+  std::sort(inliers.begin(), inliers.end(),
+            [&](int a, int b) { return scene_points[a].x < scene_points[b].x; });
+  int distinct = 0;
+  for (size_t i = 0; i < inliers.size(); ++i) {
+    const Point2d& s = scene_points[inliers[i]];
+    const Point2d& m = model_points[inliers[i]];
+    bool again = false;
+    for (size_t j = i; j-- > 0 && s.x - scene_points[inliers[j]].x <= kSamePointPx && !again;) {
+      const Point2d& sj = scene_points[inliers[j]];
+      const Point2d& mj = model_points[inliers[j]];
+      again = std::hypot(s.x - sj.x, s.y - sj.y) <= kSamePointPx &&
+              std::hypot(m.x - mj.x, m.y - mj.y) <= kSamePointPx;
+    }
+    distinct += !again;
+  }
+  return distinct;
+}
+
 struct Correspondence {
   int scene = 0;     // scene feature
   int feature = 0;   // model feature
@@ -731,10 +760,10 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       PlanarDetection d;
       d.entry = e;
       d.homography = fit->h;
-      d.inliers = fit->inliers;
+      d.inliers = DistinctInliers(model_points, scene_points, fit->inlier_mask);
       d.matches = n;
       d.instance = instances;
-      d.score = score_of(n, fit->inliers);
+      d.score = score_of(n, d.inliers);
       // The model's corners mapped by `h` into `outline`; whether a real view gives that outline.
       const auto plausible_outline = [&](const Homography& h, std::array<Point2d, 4>* outline) {
         const std::array<Point2d, 4> corners_model{
@@ -787,7 +816,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
       GuidedFit guided = GuidedRefit(model, options.descriptor, corners, queries, *grid, typical,
                                      d.homography, options.inlier_threshold_px);
       std::array<Point2d, 4> outline;
-      if (guided.fit.inliers >= d.inliers && plausible_outline(guided.fit.h, &outline)) {
+      if (guided.fit.inliers >= fit->inliers && plausible_outline(guided.fit.h, &outline)) {
         d.homography = guided.fit.h;
         d.outline = outline;
         d.inlier_model.clear();

@@ -119,9 +119,12 @@ struct PlanarDetection {
   int instance = 0;
   std::array<double, 9> homography{};  // row-major, model pixels -> scene pixels
   std::array<Point2d, 4> outline{};     // model corners in the scene, clockwise from top-left
+  // Distinct points among the homography's inlier correspondences: a point found again at a
+  // neighbouring scale, within 2 pixels on the model and in the scene, counts once.
   int inliers = 0;
   int matches = 0;
-  // The homography's inlier correspondences, model pixels and scene pixels (present detections).
+  // The homography's inlier correspondences, model pixels and scene pixels (present detections),
+  // repeats included.
   std::vector<Point2d> inlier_model;
   std::vector<Point2d> inlier_scene;
 };

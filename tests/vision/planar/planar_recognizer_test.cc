@@ -526,6 +526,22 @@ TEST(RecognizePlanar, LookalikeThatLearnedOtherPointsOfTheSharedHalfIsNotReporte
   }
 }
 
+// Two unrelated textures, learned and searched with blobs: the best fit had 10 inliers, but they
+// were 4 points, each the same corner found at 2 or 3 neighbouring scales on the model and in the
+// scene. Four correspondences fit a homography exactly, so that is no evidence; counted as 10, it
+// reported the texture present with score 1 (docs/results.md, run 23).
+TEST(RecognizePlanar, APointFoundAtSeveralScalesIsOneInlier) {
+  PlanarOptions options;
+  options.model_blob_share = 0.25;
+  options.scene_blobs_per_cell = 2;
+  const auto catalogue = CatalogueOf({Texture(256, 256, 71)}, options);
+  const auto result = RecognizePlanar(*catalogue, Texture(320, 240, 72), options);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(PresentCount(*result, 0), 0);
+  ASSERT_EQ(result->detections.size(), 1u);
+  EXPECT_LT(result->detections[0].inliers, options.min_inliers);
+}
+
 // The right half of the object is one tile repeated: each of its corners has twins in the model,
 // so the ratio test keeps none of their matches and the homography is found from the left half
 // alone. Guided matching tells the twins apart by where the homography puts them, so the inliers
