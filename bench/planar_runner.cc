@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "bench/distractors.h"
 #include "bench/planar_dataset.h"
 #include "bench/sift_pipeline.h"
@@ -163,7 +164,20 @@ absl::StatusOr<PlanarBenchResult> RunPlanarBench(const PlanarBenchOptions& optio
   std::vector<std::unique_ptr<PlanarPipeline>> pipelines = MakePipelines(options.ablation);
   for (const auto& p : pipelines) result.pipelines.emplace_back(p->name());
 
-  for (const auto& [suite_name, load] : SuiteLoaders(options)) {
+  const auto loaders = SuiteLoaders(options);
+  for (const std::string& name : options.suites) {
+    if (std::none_of(loaders.begin(), loaders.end(), [&](const auto& l) { return l.first == name; })) {
+      std::vector<std::string> known;
+      for (const auto& l : loaders) known.push_back(l.first);
+      return absl::InvalidArgumentError(absl::StrCat("unknown suite '", name, "'; the suites are ",
+                                                     absl::StrJoin(known, ", ")));
+    }
+  }
+  for (const auto& [suite_name, load] : loaders) {
+    if (!options.suites.empty() &&
+        std::find(options.suites.begin(), options.suites.end(), suite_name) == options.suites.end()) {
+      continue;
+    }
     absl::StatusOr<Suite> suite = load();
     if (!suite.ok()) {
       result.notes.push_back(absl::StrCat("skipped ", suite_name, ": ", suite.status().ToString()));

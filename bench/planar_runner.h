@@ -24,6 +24,10 @@ struct PlanarBenchOptions {
   // Also runs ours with one choice changed at a time (homography estimator, descriptor, simulated
   // views) and the paper with our ratio test: the measurements behind the defaults.
   bool ablation = false;
+  // When non-empty, only the suites of these names run (box, oxford_boat, iguazu_noise,
+  // synthetic, graf, low_texture, lookalikes, catalogue_<size>); INVALID_ARGUMENT for a name
+  // that is none of them.
+  std::vector<std::string> suites;
 };
 
 // Thresholds, by data: synthetic truth is exact and the box reference agrees with other estimators

@@ -25,8 +25,8 @@
 namespace {
 
 constexpr std::string_view kUsage =
-    "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--shared-data DIR]\n"
-    "                          [--opencv-data DIR] [--quick] [--ablation]\n"
+    "usage: recog-bench planar [--json FILE] [--dataset DIR]... [--suite NAME]...\n"
+    "                          [--shared-data DIR] [--opencv-data DIR] [--quick] [--ablation]\n"
     "       recog-bench repeatability [--json FILE] [--opencv-data DIR] [--quick]\n"
     "       recog-bench ppf [--json FILE] [--shared-data DIR] [--surface-data DIR]\n"
     "                       [--quick] [--tuning] [--sweep] [--pipeline ours|opencv]...\n"
@@ -141,6 +141,8 @@ constexpr std::string_view kUsage =
     "  --json FILE         also write the figures as JSON\n"
     "  --dataset DIR       run only this Oxford-layout folder (img1.*..imgN.*, H1toNp; 10 px);\n"
     "                      repeatable\n"
+    "  --suite NAME        run only this suite (box, oxford_boat, iguazu_noise, synthetic, graf,\n"
+    "                      low_texture, lookalikes, catalogue_20, ...); repeatable\n"
     "  --shared-data DIR   holds 2d/box, 2d/oxford_boat, 2d/iguazu_noise\n"
     "                      (default $RECOG_SHARED_DATA, else ../shared/data)\n"
     "  --opencv-data DIR   opencv-doc sample pictures (and graf1/graf3/H1to3p.xml) for the\n"
@@ -206,11 +208,13 @@ int RunPlanar(const std::vector<std::string_view>& args, const std::string& comm
       options.quick = true;
     } else if (a == "--ablation") {
       options.ablation = true;
-    } else if (a == "--json" || a == "--dataset" || a == "--shared-data" || a == "--opencv-data") {
+    } else if (a == "--json" || a == "--dataset" || a == "--suite" || a == "--shared-data" ||
+               a == "--opencv-data") {
       const std::string_view* v = value();
       if (v == nullptr) return Usage(std::string(a) + " needs a value");
       if (a == "--json") json_path = *v;
       if (a == "--dataset") options.datasets.emplace_back(*v);
+      if (a == "--suite") options.suites.emplace_back(*v);
       if (a == "--shared-data") options.shared_data = *v;
       if (a == "--opencv-data") options.opencv_data = *v;
     } else {

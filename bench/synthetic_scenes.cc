@@ -604,6 +604,13 @@ absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options) {
       {"stars_dense", stars(3, 600)},
       *std::move(blurred1),
       {"blobs_many", blobs(5, 40)},
+      // More soft discs for tuning: of the three tuning objects above, one is found by every
+      // pipeline, one by any with blobs, and one cannot be learned, so they could not rank blob
+      // settings (docs/results.md, run 25).
+      {"blobs_15", blobs(6, 15), kTuningSplit},
+      {"blobs_25", blobs(7, 25), kTuningSplit},
+      {"blobs_35", blobs(8, 35), kTuningSplit},
+      {"blobs_45", blobs(9, 45), kTuningSplit},
   };
   const int low_texture = static_cast<int>(models.size());
   absl::StatusOr<std::vector<ModelImage>> catalogue = LoadCatalogue(options);

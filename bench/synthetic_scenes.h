@@ -42,7 +42,8 @@ const std::vector<std::string>& BlurredImageNames();
 // turned out of the object's plane.
 absl::StatusOr<Suite> MakeSyntheticSuite(const SyntheticOptions& options);
 
-// "low_texture": objects with few corners (star fields, soft blobs, heavily blurred photos), each
+// "low_texture": objects with few corners (star fields, soft blobs, heavily blurred photos; 10,
+// 7 of them in the tuning split), each
 // shown once at scale 0.8, turned at random, in clutter, against a catalogue of those objects plus
 // the synthetic suite's, so false positives against textured objects count too. Threshold 5 px.
 absl::StatusOr<Suite> MakeLowTextureSuite(const SyntheticOptions& options);
