@@ -45,7 +45,9 @@ constexpr int kSceneBlobCell = 64;
 constexpr uint64_t kFlannSeed = 0x2001;
 // Two features of one model show the same point of the object (one from the frontal image, one
 // from a simulated view, or one corner at two levels) when they are at most this far apart:
-// kSamePointPx model pixels, or kSamePointScales times the larger of their scales.
+// kSamePointPx model pixels, or kSamePointScales times the larger of their scales. Two inliers of
+// a fit are one point found twice when they are within kSamePointPx on the model and in the
+// scene (DistinctInliers).
 constexpr double kSamePointPx = 2.0;
 constexpr double kSamePointScales = 0.5;
 // A scene feature's scale agrees with a homography when it is at most kScaleTolerance times larger
