@@ -128,6 +128,8 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
           o.model_blob_share = 0.25;
           o.scene_blobs_per_cell = 2;
         })));
+    pipelines.push_back(MakeZernikePipeline(
+        "ours-unaligned", ours_with([](auto& o) { o.align_directly = false; })));
     pipelines.push_back(MakeZernikePipeline("ours-doubled", ours_with([](auto& o) {
       o.upsample_max_pixels = std::numeric_limits<double>::infinity();
     })));

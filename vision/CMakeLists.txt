@@ -13,6 +13,7 @@ add_library(recognition_vision STATIC
   planar/planar_model.cc
   planar/view_simulation.cc
   planar/planar_recognizer.cc
+  planar/direct_alignment.cc
   planar/planar_pose.cc)
 target_include_directories(recognition_vision PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(recognition_vision

@@ -7,6 +7,8 @@ recog_add_test(pinhole_camera_test geometry/pinhole_camera_test.cc
   LIBS recognition_vision opencv_calib3d)
 recog_add_test(zernike_test planar/zernike_test.cc LIBS recognition_vision opencv_imgproc)
 recog_add_test(scale_space_test planar/scale_space_test.cc LIBS recognition_vision opencv_imgcodecs)
+recog_add_test(direct_alignment_test planar/direct_alignment_test.cc
+  LIBS recognition_vision opencv_imgproc)
 recog_add_test(planar_model_test planar/planar_model_test.cc LIBS recognition_vision)
 recog_add_test(planar_recognizer_test planar/planar_recognizer_test.cc
   LIBS recognition_vision opencv_imgproc opencv_imgcodecs opencv_calib3d)

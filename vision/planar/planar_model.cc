@@ -11,7 +11,9 @@ namespace {
 
 constexpr std::string_view kMagic = "ZPLM";
 // 2: coarse-octave feature positions on the octave grid's true origin (1 placed them off).
-constexpr uint32_t kFormatVersion = 2;
+// 3: the frontal picture after the CAD format.
+constexpr uint32_t kFormatVersion = 3;
+constexpr uint32_t kFirstVersionWithPicture = 3;
 constexpr uint32_t kFirstReadableVersion = 1;
 constexpr uint32_t kMaxImageSide = 1 << 16;
 
@@ -73,6 +75,10 @@ std::string EncodePlanarModel(const PlanarModel& model) {
   }
   w.PutBytes(model.cad_model);
   w.PutBytes(model.cad_format);
+  w.Put(static_cast<uint32_t>(model.picture.width));
+  w.Put(static_cast<uint32_t>(model.picture.height));
+  w.PutRaw(std::string_view(reinterpret_cast<const char*>(model.picture.pixels.data()),
+                            model.picture.pixels.size()));
   return std::move(w).Finish();
 }
 
@@ -136,6 +142,24 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
     if (!r.Get(&p.x) || !r.Get(&p.y) || !r.Get(&p.z)) return Malformed("truncated CAD points");
   if (!r.GetBytes(&model.cad_model) || !r.GetBytes(&model.cad_format)) {
     return Malformed("truncated CAD model");
+  }
+  if (version >= kFirstVersionWithPicture) {
+    uint32_t picture_width = 0, picture_height = 0;
+    if (!r.Get(&picture_width) || !r.Get(&picture_height)) return Malformed("truncated picture");
+    const bool none = picture_width == 0 && picture_height == 0;
+    if (!none && (picture_width == 0 || picture_height == 0 ||
+                  picture_width > static_cast<uint32_t>(kPlanarPictureLongSide) ||
+                  picture_height > static_cast<uint32_t>(kPlanarPictureLongSide))) {
+      return Malformed(absl::StrCat("picture size ", picture_width, "x", picture_height));
+    }
+    const size_t pixels = static_cast<size_t>(picture_width) * picture_height;
+    if (pixels > r.remaining()) return Malformed("truncated picture");
+    model.picture.width = static_cast<int>(picture_width);
+    model.picture.height = static_cast<int>(picture_height);
+    model.picture.pixels.resize(pixels);
+    for (uint8_t& v : model.picture.pixels) {
+      if (!r.Get(&v)) return Malformed("truncated picture");
+    }
   }
   if (r.remaining() != 0) return Malformed(absl::StrCat(r.remaining(), " trailing bytes"));
   return model;

@@ -46,11 +46,22 @@ struct PlanarFeature {
   float phase_stability = 0;
 };
 
+// The frontal image, at most kPlanarPictureLongSide pixels on its long side, row-major 8-bit gray:
+// what direct alignment (direct_alignment.h) matches against a scene.
+inline constexpr int kPlanarPictureLongSide = 320;
+struct PlanarPicture {
+  int width = 0;
+  int height = 0;
+  std::vector<uint8_t> pixels;  // width * height
+};
+
 struct PlanarModel {
   int image_width = 0;
   int image_height = 0;
   double width_m = 0;  // physical width of the image, metres
   std::vector<PlanarFeature> features;
+  // Empty in models encoded before format version 3: their homographies are not refined directly.
+  PlanarPicture picture;
   // Optional: 4 model-image points and the CAD points (metres) they show, and the CAD file.
   std::vector<Point2d> image_points;
   std::vector<Point3d> cad_points;
@@ -64,7 +75,8 @@ std::string EncodePlanarModel(const PlanarModel& model);
 // INVALID_ARGUMENT (never a crash) if `bytes` is not a complete, consistent encoding of a supported
 // version, or its descriptors are not kMagnitudeDescriptorSize and kPhaseDescriptorSize long.
 // Version 1 placed coarse-octave features (2^o - 1) / 2 px off; they are moved to where version 2
-// puts them, so a model learned before the fix needs no relearning.
+// puts them, so a model learned before the fix needs no relearning. Versions 1 and 2 carry no
+// picture.
 absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes);
 
 }  // namespace vision

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "vision/planar/direct_alignment.h"
 #include "vision/planar/scale_space.h"
 #include "vision/planar/view_simulation.h"
 #include "vision/planar/zernike.h"
@@ -350,6 +351,27 @@ GuidedFit GuidedRefit(const PlanarModel& model, DescriptorKind descriptor,
   return guided;
 }
 
+// `gray` at most kPlanarPictureLongSide pixels on its long side.
+PlanarPicture PictureOf(const cv::Mat& gray) {
+  const double shrink =
+      std::min(1.0, static_cast<double>(kPlanarPictureLongSide) / std::max(gray.cols, gray.rows));
+  cv::Mat small = gray;
+  if (shrink < 1) {
+    const cv::Size size(std::max(1, static_cast<int>(std::lround(gray.cols * shrink))),
+                        std::max(1, static_cast<int>(std::lround(gray.rows * shrink))));
+    cv::resize(gray, small, size, 0, 0, cv::INTER_AREA);
+  }
+  PlanarPicture picture;
+  picture.width = small.cols;
+  picture.height = small.rows;
+  picture.pixels.reserve(static_cast<size_t>(small.cols) * small.rows);
+  for (int y = 0; y < small.rows; ++y) {
+    const uint8_t* row = small.ptr<uint8_t>(y);
+    picture.pixels.insert(picture.pixels.end(), row, row + small.cols);
+  }
+  return picture;
+}
+
 // The map from the frontal image, or an over-exposed copy of it, to model pixels.
 const cv::Matx23d kNoWarp(1, 0, 0, 0, 1, 0);
 
@@ -382,6 +404,17 @@ BlobBudget SceneBlobs(const PlanarOptions& options) {
   return {.max_per_cell = options.scene_blobs_per_cell, .cell_size = kSceneBlobCell};
 }
 
+// How many of the correspondences `h` maps within `distance` of their scene points.
+int WithinDistance(const Homography& h, const std::vector<Point2d>& model,
+                   const std::vector<Point2d>& scene, double distance) {
+  int within = 0;
+  for (size_t i = 0; i < model.size(); ++i) {
+    Point2d p;
+    within += Apply(h, model[i], &p) && std::hypot(p.x - scene[i].x, p.y - scene[i].y) <= distance;
+  }
+  return within;
+}
+
 // A later instance of an object overlapping an earlier one by more than this share of the smaller
 // outline's area is the earlier one again. Set by geometry, not tuned: two copies overlap that much
 // only when one hides most of the other, and the recogniser is asked to find objects up to half
@@ -389,16 +422,49 @@ BlobBudget SceneBlobs(const PlanarOptions& options) {
 // earlier one by more than 3/4.)
 constexpr double kMaxInstanceOverlap = 0.75;
 
-// Area of the intersection of two outlines (their convex hulls) over the smaller one's area.
+// Signed area of a polygon (positive when counter-clockwise in x-right, y-up terms).
+double SignedArea(const std::vector<Point2d>& polygon) {
+  double twice = 0;
+  for (size_t i = 0; i < polygon.size(); ++i) {
+    const Point2d& p = polygon[i];
+    const Point2d& q = polygon[(i + 1) % polygon.size()];
+    twice += p.x * q.y - q.x * p.y;
+  }
+  return twice / 2;
+}
+
+// Area of the intersection of two outlines over the smaller one's area. Both are convex (a present
+// detection's outline is plausible); the first is clipped by each edge of the second in double
+// precision (Sutherland and Hodgman 1974). cv::intersectConvexConvex, in float, returned the whole
+// smaller area for two copies side by side whose top and bottom edges were collinear to within
+// rounding (`OverlappingCopiesAreTwoInstances`, once alignment made the edges inexact).
 double OverlapOfSmaller(const std::array<Point2d, 4>& a, const std::array<Point2d, 4>& b) {
-  std::vector<cv::Point2f> pa, pb, ha, hb, inter;
-  for (const Point2d& p : a) pa.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
-  for (const Point2d& p : b) pb.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
-  cv::convexHull(pa, ha);
-  cv::convexHull(pb, hb);
-  const double smaller = std::min(cv::contourArea(ha), cv::contourArea(hb));
+  std::vector<Point2d> clipped(a.begin(), a.end()), edge_of(b.begin(), b.end());
+  if (SignedArea(clipped) < 0) std::reverse(clipped.begin(), clipped.end());
+  if (SignedArea(edge_of) < 0) std::reverse(edge_of.begin(), edge_of.end());
+  const double smaller = std::min(SignedArea(clipped), SignedArea(edge_of));
   if (!(smaller > 0)) return 0;
-  return cv::intersectConvexConvex(ha, hb, inter, /*handleNested=*/true) / smaller;
+  for (size_t e = 0; e < edge_of.size() && !clipped.empty(); ++e) {
+    const Point2d& p = edge_of[e];
+    const Point2d& q = edge_of[(e + 1) % edge_of.size()];
+    // > 0 left of p -> q: inside a counter-clockwise polygon.
+    const auto side = [&](const Point2d& r) {
+      return (q.x - p.x) * (r.y - p.y) - (q.y - p.y) * (r.x - p.x);
+    };
+    std::vector<Point2d> kept;
+    for (size_t i = 0; i < clipped.size(); ++i) {
+      const Point2d& u = clipped[i];
+      const Point2d& v = clipped[(i + 1) % clipped.size()];
+      const double su = side(u), sv = side(v);
+      if (su >= 0) kept.push_back(u);
+      if ((su >= 0) != (sv >= 0)) {
+        const double t = su / (su - sv);
+        kept.push_back({u.x + t * (v.x - u.x), u.y + t * (v.y - u.y)});
+      }
+    }
+    clipped = std::move(kept);
+  }
+  return clipped.size() < 3 ? 0 : SignedArea(clipped) / smaller;
 }
 
 // How many of the scene features `of` show part of the picture one of `by` shows: their centres
@@ -444,6 +510,7 @@ PlanarOptions PaperOptions() {
   o.simulated_gains.clear();
   o.model_blob_share = 0;
   o.scene_blobs_per_cell = 0;
+  o.align_directly = false;
   return o;
 }
 
@@ -464,6 +531,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   model.image_width = gray.cols;
   model.image_height = gray.rows;
   model.width_m = width_m;
+  model.picture = PictureOf(gray);
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray, SpaceOptions(options));
   const std::vector<ScaleKeypoint> corners =
@@ -827,6 +895,24 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
           if (!guided.fit.inlier_mask[i]) continue;
           d.inlier_model.push_back(guided.model_points[i]);
           d.inlier_scene.push_back(guided.scene_points[i]);
+        }
+      }
+      // Direct alignment, kept when it raises the picture's correlation with the scene and still
+      // explains the points: half of the inliers at least stay within the inlier distance (a
+      // second copy of the object in view correlates better than a partly hidden first one).
+      if (options.align_directly && !model.picture.pixels.empty()) {
+        const cv::Mat picture(model.picture.height, model.picture.width, CV_8UC1,
+                              const_cast<uint8_t*>(model.picture.pixels.data()));
+        absl::StatusOr<DirectAlignment> aligned = AlignHomography(
+            picture, model.image_width, model.image_height, gray, d.homography, {}, stop);
+        if (aligned.status().code() == absl::StatusCode::kCancelled) return cancelled();
+        if (aligned.ok() && aligned->correlation_after > aligned->correlation_before &&
+            2 * WithinDistance(aligned->h, d.inlier_model, d.inlier_scene,
+                               options.inlier_threshold_px) >=
+                static_cast<int>(d.inlier_model.size()) &&
+            plausible_outline(aligned->h, &outline)) {
+          d.homography = aligned->h;
+          d.outline = outline;
         }
       }
       // A later instance lying mostly over an earlier one of the same object is that instance

@@ -30,7 +30,19 @@ PlanarModel Sample() {
   m.cad_points = {{0, 0, 0}, {0.21, 0, 0}, {0.21, 0.15, 0}, {0, 0.15, 0}};
   m.cad_model = "CAD bytes";
   m.cad_format = "ply";
+  m.picture.width = 4;
+  m.picture.height = 3;
+  for (int i = 0; i < 12; ++i) m.picture.pixels.push_back(static_cast<uint8_t>(20 * i));
   return m;
+}
+
+// The bytes of `m` as format version `version` (1 or 2) wrote them: no picture.
+std::string EncodeAsVersion(PlanarModel m, char version) {
+  m.picture = {};
+  std::string bytes = EncodePlanarModel(m);
+  bytes.resize(bytes.size() - 8);  // the empty picture's width and height
+  bytes[4] = version;
+  return bytes;
 }
 
 TEST(PlanarModelCodec, RoundTripIsExact) {
@@ -49,6 +61,33 @@ TEST(PlanarModelCodec, RoundTripIsExact) {
   EXPECT_EQ(decoded->cad_points[1].x, 0.21);
   EXPECT_EQ(decoded->cad_model, "CAD bytes");
   EXPECT_EQ(decoded->cad_format, "ply");
+  EXPECT_EQ(decoded->picture.width, 4);
+  EXPECT_EQ(decoded->picture.height, 3);
+  EXPECT_EQ(decoded->picture.pixels, m.picture.pixels);
+  PlanarModel none = m;
+  none.picture = {};
+  const auto without = DecodePlanarModel(EncodePlanarModel(none));
+  ASSERT_TRUE(without.ok()) << without.status();
+  EXPECT_TRUE(without->picture.pixels.empty());
+}
+
+TEST(PlanarModelCodec, RejectsAPictureOfAbsurdSize) {
+  std::string bytes = EncodePlanarModel(Sample());
+  // The picture's width is the u32 just before its 8 bytes of height and 12 pixels.
+  const size_t width_at = bytes.size() - 12 - 8;
+  bytes[width_at + 2] = '\x01';  // 65540 wide
+  const auto decoded = DecodePlanarModel(bytes);
+  ASSERT_FALSE(decoded.ok());
+  EXPECT_NE(decoded.status().message().find("picture size"), std::string::npos);
+}
+
+TEST(PlanarModelCodec, ReadsVersionTwoWithoutAPicture) {
+  PlanarModel m = Sample();
+  const auto decoded = DecodePlanarModel(EncodeAsVersion(m, 2));
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->features.size(), 3u);
+  EXPECT_TRUE(decoded->picture.pixels.empty());
+  EXPECT_EQ(decoded->cad_format, "ply");
 }
 
 TEST(PlanarModelCodec, EveryTruncationIsAnErrorNotACrash) {
@@ -64,10 +103,10 @@ TEST(PlanarModelCodec, RejectsForeignAndFutureData) {
   std::string bytes = EncodePlanarModel(Sample());
   EXPECT_FALSE(DecodePlanarModel("PNG\x0d\x0a not a model").ok());
   std::string future = bytes;
-  future[4] = 3;  // format version
+  future[4] = 4;  // format version
   const auto decoded = DecodePlanarModel(future);
   EXPECT_FALSE(decoded.ok());
-  EXPECT_NE(decoded.status().message().find("version 3"), std::string::npos);
+  EXPECT_NE(decoded.status().message().find("version 4"), std::string::npos);
   EXPECT_FALSE(DecodePlanarModel(bytes + "x").ok());
 }
 
@@ -106,9 +145,7 @@ TEST(PlanarModelCodec, ReadsVersionOneAndMovesCoarseOctaveFeatures) {
   m.features[0].scale = 2.5f;   // octave 0: no shift
   m.features[1].scale = 5.0f;   // octave 1: 0.5 px
   m.features[2].scale = 20.0f;  // octave 3: 3.5 px
-  std::string bytes = EncodePlanarModel(m);
-  bytes[4] = 1;  // format version
-  const auto decoded = DecodePlanarModel(bytes);
+  const auto decoded = DecodePlanarModel(EncodeAsVersion(m, 1));
   ASSERT_TRUE(decoded.ok()) << decoded.status();
   EXPECT_FLOAT_EQ(decoded->features[0].x, m.features[0].x);
   EXPECT_FLOAT_EQ(decoded->features[1].x, m.features[1].x - 0.5f);
@@ -116,9 +153,7 @@ TEST(PlanarModelCodec, ReadsVersionOneAndMovesCoarseOctaveFeatures) {
   EXPECT_FLOAT_EQ(decoded->features[2].x, m.features[2].x - 3.5f);
   // A scale from a hostile file cannot push a position to infinity.
   m.features[2].scale = 1e30f;
-  std::string absurd = EncodePlanarModel(m);
-  absurd[4] = 1;
-  const auto bounded = DecodePlanarModel(absurd);
+  const auto bounded = DecodePlanarModel(EncodeAsVersion(m, 1));
   ASSERT_TRUE(bounded.ok()) << bounded.status();
   EXPECT_TRUE(std::isfinite(bounded->features[2].x));
   m.features[2].scale = 20.0f;

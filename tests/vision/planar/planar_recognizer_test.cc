@@ -266,6 +266,52 @@ void ExpectFoundPrecisely(const PlanarOptions& options, const cv::Mat& backgroun
   EXPECT_LT(MeanCornerError(d, h, 320, 240), 3.0) << d.inliers << " of " << d.matches;
 }
 
+// Soft overlapping discs: a picture with almost no corners, learned from its blobs.
+cv::Mat SoftDiscs(int width, int height, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> gray(20, 235), x(0, width - 1), y(0, height - 1), r(5, 16);
+  cv::Mat img(height, width, CV_8UC1, cv::Scalar(128));
+  for (int i = 0; i < 50; ++i) cv::circle(img, cv::Point(x(rng), y(rng)), r(rng), gray(rng), -1);
+  cv::GaussianBlur(img, img, cv::Size(), 4);
+  return img;
+}
+
+// A smooth picture found from 11 blobs: their fit is pixels off at the corners, and direct
+// alignment of the model's picture makes it exact.
+TEST(RecognizePlanar, DirectAlignmentMakesAFitOnAFewBlobsExact) {
+  PlanarOptions options;
+  options.model_blob_share = 0.25;
+  options.scene_blobs_per_cell = 2;
+  PlanarOptions unaligned = options;
+  unaligned.align_directly = false;
+  const cv::Mat model = SoftDiscs(256, 192, 10);
+  const auto catalogue = CatalogueOf({model}, options);
+  ASSERT_FALSE(catalogue->entries()[0].model->picture.pixels.empty());
+  const cv::Mat h = Similarity(0.9, 25, 200, 60);
+  const cv::Mat scene = Scene(model, h, 110);
+  const auto aligned = RecognizePlanar(*catalogue, scene, options);
+  const auto by_points = RecognizePlanar(*catalogue, scene, unaligned);
+  ASSERT_TRUE(aligned.ok() && by_points.ok());
+  const PlanarDetection& a = aligned->detections[0];
+  const PlanarDetection& p = by_points->detections[0];
+  ASSERT_TRUE(a.present && p.present);
+  EXPECT_GT(MeanCornerError(p, h, 256, 192), 3.0);
+  EXPECT_LT(MeanCornerError(a, h, 256, 192), 0.2);
+  EXPECT_EQ(a.inliers, p.inliers);  // alignment refines the pose, not the evidence
+}
+
+TEST(LearnPlanarModel, KeepsAPictureAtMost320PixelsLong) {
+  const auto small = LearnPlanarModel(Texture(320, 240, 7), 0.2);
+  ASSERT_TRUE(small.ok()) << small.status();
+  EXPECT_EQ(small->picture.width, 320);
+  EXPECT_EQ(small->picture.height, 240);
+  const auto large = LearnPlanarModel(Texture(800, 500, 7), 0.2);
+  ASSERT_TRUE(large.ok()) << large.status();
+  EXPECT_EQ(large->picture.width, 320);
+  EXPECT_EQ(large->picture.height, 200);
+  EXPECT_EQ(large->picture.pixels.size(), 320u * 200u);
+}
+
 TEST(RecognizePlanar, FindsAWarpedObjectInClutterPrecisely) {
   ExpectFoundPrecisely({}, Texture(640, 480, 12));
 }
