@@ -68,7 +68,7 @@ struct PlanarOptions {
   // Each present detection's homography is refined by direct alignment of the model's picture
   // with the scene (direct_alignment.h), and the result kept when it raises their correlation: a
   // fit on points is only as exact as they are placed, and blobs on a smooth picture are placed to
-  // a few pixels. Mean corner error 0.29 -> 0.11 px over the bench, for 9 % more time; refining
+  // a few pixels. Mean corner error 0.29 -> 0.11 px over the bench, for 9-13 % more time; refining
   // only fits of fewer than 16 inliers gained less (docs/results.md, run 26). False: the paper.
   bool align_directly = true;
 };
