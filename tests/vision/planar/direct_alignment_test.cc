@@ -7,18 +7,10 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/vision/planar/soft_discs.h"
+
 namespace vision {
 namespace {
-
-// Soft overlapping discs of random gray on mid-gray: a picture with almost no corners.
-cv::Mat SoftDiscs(int width, int height, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<int> gray(20, 235), x(0, width - 1), y(0, height - 1), r(8, 30);
-  cv::Mat img(height, width, CV_8UC1, cv::Scalar(128));
-  for (int i = 0; i < 25; ++i) cv::circle(img, cv::Point(x(rng), y(rng)), r(rng), gray(rng), -1);
-  cv::GaussianBlur(img, img, cv::Size(), 6);
-  return img;
-}
 
 // Random rectangles of random gray: the clutter around the object.
 cv::Mat Clutter(int width, int height, uint32_t seed) {
@@ -107,10 +99,13 @@ TEST(AlignHomography, KeepsToTheVisiblePartOfAnOccludedObject) {
   cv::Mat scene = Scene(model, kTruth);
   // A bright box over the object's right third (it spans x 189 to 360).
   cv::rectangle(scene, cv::Rect(305, 100, 80, 220), cv::Scalar(250), -1);
-  const Homography start = Perturbed(kTruth, model.cols, model.rows, 6, 12);
-  absl::StatusOr<DirectAlignment> a = AlignHomography(model, model.cols, model.rows, scene, start);
-  ASSERT_TRUE(a.ok()) << a.status();
-  EXPECT_LT(CornerError(a->h, ToArray(kTruth), model.cols, model.rows), 1.0);
+  // Starts 4 px off; from 6 px, 3 of 6 such starts converge (direct_alignment.h).
+  for (uint32_t seed = 10; seed < 16; ++seed) {
+    const Homography start = Perturbed(kTruth, model.cols, model.rows, 4, seed);
+    absl::StatusOr<DirectAlignment> a = AlignHomography(model, model.cols, model.rows, scene, start);
+    ASSERT_TRUE(a.ok()) << a.status();
+    EXPECT_LT(CornerError(a->h, ToArray(kTruth), model.cols, model.rows), 0.2) << "seed " << seed;
+  }
 }
 
 TEST(AlignHomography, UsesAPictureStoredSmallerThanTheModel) {
@@ -159,6 +154,10 @@ TEST(AlignHomography, RefusesWhatItCannotAlign) {
   const Homography behind = ToArray(cv::Matx33d(1, 0, 0, 0, 1, 0, 0, 0, -1));
   EXPECT_EQ(AlignHomography(model, 256, 192, scene, behind).status().code(),
             absl::StatusCode::kNotFound);
+  DirectAlignmentOptions no_blur;
+  no_blur.blurs.clear();
+  EXPECT_EQ(AlignHomography(model, 256, 192, scene, truth, no_blur).status().code(),
+            absl::StatusCode::kInvalidArgument);
   // Asked to stop.
   EXPECT_EQ(AlignHomography(model, 256, 192, scene, truth, {}, [] { return true; }).status().code(),
             absl::StatusCode::kCancelled);

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "tests/test_data.h"
+#include "tests/vision/planar/soft_discs.h"
 
 namespace vision {
 namespace {
@@ -264,16 +265,6 @@ void ExpectFoundPrecisely(const PlanarOptions& options, const cv::Mat& backgroun
   EXPECT_TRUE(d.present);
   EXPECT_GT(d.score, 0.99);
   EXPECT_LT(MeanCornerError(d, h, 320, 240), 3.0) << d.inliers << " of " << d.matches;
-}
-
-// Soft overlapping discs: a picture with almost no corners, learned from its blobs.
-cv::Mat SoftDiscs(int width, int height, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<int> gray(20, 235), x(0, width - 1), y(0, height - 1), r(5, 16);
-  cv::Mat img(height, width, CV_8UC1, cv::Scalar(128));
-  for (int i = 0; i < 50; ++i) cv::circle(img, cv::Point(x(rng), y(rng)), r(rng), gray(rng), -1);
-  cv::GaussianBlur(img, img, cv::Size(), 4);
-  return img;
 }
 
 // A smooth picture found from 11 blobs: their fit is pixels off at the corners, and direct
