@@ -19,8 +19,6 @@ constexpr int kMinTemplateSide = 8;
 // a residual beyond it (an occluder, a highlight) has no weight at all.
 constexpr double kTukey = 4.685;
 constexpr int kMaxDampingTries = 8;
-// Samples are drawn from a grid of this many cells a side.
-constexpr int kSampleGrid = 8;
 
 // The unknowns: the 8 free entries of G (template -> crop, g33 = 1), a gain and an offset.
 constexpr int kParams = 10;
@@ -183,10 +181,6 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
   if (picture.empty() || picture.type() != CV_8UC1 || scene.empty() || scene.type() != CV_8UC1) {
     return absl::InvalidArgumentError("direct alignment needs non-empty 8-bit gray images");
   }
-  if (options.blurs.empty() ||
-      std::any_of(options.blurs.begin(), options.blurs.end(), [](double b) { return !(b > 0); })) {
-    return absl::InvalidArgumentError("direct alignment needs at least one blur, each > 0");
-  }
   if (model_width < 1 || model_height < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("model size ", model_width, "x", model_height, " is not positive"));
@@ -225,8 +219,7 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
   const Eigen::Matrix3d template_to_scene = model_to_scene * template_to_model * from_normalised;
   // The scene crop around the projected template, with room for the coarse blur.
   const double scene_per_template = scene_per_model / std::min(cx, cy) ;
-  const double margin =
-      3 * *std::max_element(options.blurs.begin(), options.blurs.end()) * std::max(1.0, scene_per_template) + 2;
+  const double margin = 3 * options.coarse_blur * std::max(1.0, scene_per_template) + 2;
   double x0 = scene.cols, y0 = scene.rows, x1 = 0, y1 = 0;
   for (const auto& [x, y] : std::array<std::array<double, 2>, 4>{{{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}}) {
     const Eigen::Vector3d q = template_to_scene *
@@ -268,7 +261,7 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
   };
 
   Level level;
-  for (const double blur : options.blurs) {
+  for (const double blur : {options.coarse_blur, options.fine_blur}) {
     if (stop && stop()) return absl::CancelledError("alignment was cancelled");
     cv::Mat t, tx, ty;
     cv::GaussianBlur(template_image, t, cv::Size(), blur, blur, cv::BORDER_REPLICATE);
@@ -278,36 +271,24 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
     cv::GaussianBlur(crop, level.scene, cv::Size(), scene_blur, scene_blur, cv::BORDER_REPLICATE);
     cv::Sobel(level.scene, level.gx, CV_32F, 1, 0, 3, 1.0 / 8);
     cv::Sobel(level.scene, level.gy, CV_32F, 0, 1, 3, 1.0 / 8);
-    // The strongest gradients of the template, off its outermost pixels, an equal share from each
-    // of kSampleGrid x kSampleGrid cells: samples gathered on a few strong edges would let one
-    // occluder hide most of them.
+    // The strongest gradients of the template, off its outermost pixels.
+    std::vector<std::pair<float, int>> strength;
+    for (int y = 1; y < t.rows - 1; ++y) {
+      for (int x = 1; x < t.cols - 1; ++x) {
+        const float gx = tx.at<float>(y, x), gy = ty.at<float>(y, x);
+        strength.emplace_back(gx * gx + gy * gy, y * t.cols + x);
+      }
+    }
+    const size_t keep = std::min(strength.size(), static_cast<size_t>(std::max(0, options.max_samples)));
+    std::nth_element(strength.begin(), strength.begin() + keep, strength.end(),
+                     [](const auto& a, const auto& b) { return a.first > b.first; });
     level.at.clear();
     level.value.clear();
-    const int per_cell = std::max(1, options.max_samples / (kSampleGrid * kSampleGrid));
-    std::vector<std::pair<float, int>> strength;
-    for (int cy = 0; cy < kSampleGrid; ++cy) {
-      for (int cx = 0; cx < kSampleGrid; ++cx) {
-        strength.clear();
-        const int y0 = std::max(1, cy * t.rows / kSampleGrid);
-        const int y1 = std::min(t.rows - 1, (cy + 1) * t.rows / kSampleGrid);
-        const int x0 = std::max(1, cx * t.cols / kSampleGrid);
-        const int x1 = std::min(t.cols - 1, (cx + 1) * t.cols / kSampleGrid);
-        for (int y = y0; y < y1; ++y) {
-          for (int x = x0; x < x1; ++x) {
-            const float gx = tx.at<float>(y, x), gy = ty.at<float>(y, x);
-            strength.emplace_back(gx * gx + gy * gy, y * t.cols + x);
-          }
-        }
-        const size_t keep = std::min(strength.size(), static_cast<size_t>(per_cell));
-        std::nth_element(strength.begin(), strength.begin() + keep, strength.end(),
-                         [](const auto& a, const auto& b) { return a.first > b.first; });
-        for (size_t i = 0; i < keep; ++i) {
-          if (!(strength[i].first > 0)) continue;
-          const int x = strength[i].second % t.cols, y = strength[i].second / t.cols;
-          level.at.emplace_back((x - (t.cols - 1) / 2.0) / radius, (y - (t.rows - 1) / 2.0) / radius);
-          level.value.push_back(t.at<float>(y, x));
-        }
-      }
+    for (size_t i = 0; i < keep; ++i) {
+      if (!(strength[i].first > 0)) continue;
+      const int x = strength[i].second % t.cols, y = strength[i].second / t.cols;
+      level.at.emplace_back((x - (t.cols - 1) / 2.0) / radius, (y - (t.rows - 1) / 2.0) / radius);
+      level.value.push_back(t.at<float>(y, x));
     }
     if (static_cast<int>(level.at.size()) < kMinSamples) {
       return absl::NotFoundError("the model's picture has too little texture to align");
@@ -355,14 +336,12 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
       if (moved < options.converged_px) break;
     }
   }
-  // Correlation before and after, over the fine level's samples inside the scene at both that
-  // the result does not reject as outliers (an occluder would decide it otherwise).
+  // Correlation before and after, over the fine level's samples inside the scene at both.
   const Residuals first = Evaluate(level, start, nullptr);
   const Residuals last = Evaluate(level, p, nullptr);
-  const double c = kTukey * std::max(1e-4, 1.4826 * MedianAbs(last));
   std::vector<double> tv, s0, s1;
   for (size_t i = 0; i < level.at.size(); ++i) {
-    if (!first.valid[i] || !last.valid[i] || TukeyWeight(last.r[i], c) == 0) continue;
+    if (!first.valid[i] || !last.valid[i]) continue;
     tv.push_back(level.value[i]);
     s0.push_back(first.r[i] + start[8] * level.value[i] + start[9]);
     s1.push_back(last.r[i] + p[8] * level.value[i] + p[9]);

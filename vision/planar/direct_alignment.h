@@ -8,8 +8,6 @@
 #ifndef RECOGNITION_VISION_PLANAR_DIRECT_ALIGNMENT_H_
 #define RECOGNITION_VISION_PLANAR_DIRECT_ALIGNMENT_H_
 
-#include <vector>
-
 #include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
@@ -19,14 +17,18 @@
 namespace vision {
 
 struct DirectAlignmentOptions {
-  // Template pixels used at each level: those of the strongest gradients, an equal share from
-  // each cell of an 8 x 8 grid over the picture, so that an occluder cannot hide most of them.
+  // Template pixels used, those of the strongest gradients at each level.
   int max_samples = 2000;
   // Gaussian blur of each level, coarse to fine, in template pixels (the scene is blurred as much
-  // in its own pixels): the coarse levels widen the basin of convergence, the fine one is exact.
-  // With a third of the object hidden, starts 4 px off at the corners converged in 6 of 6 seeded
-  // trials with these three levels and 4 of 6 without the first; 6 px off, in 3 and 0 of 6.
-  std::vector<double> blurs = {4.0, 2.0, 0.7};
+  // in its own pixels): the coarse level widens the basin of convergence, the fine one is exact.
+  double coarse_blur = 2.0;
+  double fine_blur = 0.7;
+  // With a third of a soft-disc picture hidden, starts 2 px off at the corners converged in 6 of
+  // 6 seeded trials and starts 4 px off in none: the strongest gradients gather on a few edges,
+  // and the occluder can hide most of them. Samples spread over an 8 x 8 grid and a third, coarser
+  // level converged from 4 px in all 6, but lost 4 objects of 20 under 50 % occlusion in the bench
+  // (spread evenly, half the samples are hidden there, the limit of a median-based scale) and
+  // oxford_boat_1to6 (docs/results.md, run 29).
   int max_iterations = 30;  // per level
   // A level ends when no corner of the picture moves more than this many scene pixels.
   double converged_px = 0.01;
@@ -45,7 +47,7 @@ struct DirectAlignment {
 // `model_width` x `model_height` pixels resampled to picture.size() (cv::resize's convention:
 // pixel centres at integers, the images' outer edges coincide), matches `scene`. Both are CV_8UC1.
 // The picture is used at no finer than the scene's resolution. INVALID_ARGUMENT for empty or
-// non-8-bit images, a model size < 1 or no blur (or one <= 0); NOT_FOUND when `h` puts part of the picture behind the
+// non-8-bit images or a model size < 1; NOT_FOUND when `h` puts part of the picture behind the
 // camera, shows it smaller than 8 pixels across, or leaves fewer than 64 textured samples of it
 // in the scene; CANCELLED if `stop` asks.
 absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int model_width,
