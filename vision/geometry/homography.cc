@@ -280,6 +280,15 @@ bool Apply(const Homography& h, const Point2d& p, Point2d* out) {
   return true;
 }
 
+double LocalScale(const Homography& h, const Point2d& p) {
+  const double w = h[6] * p.x + h[7] * p.y + h[8];
+  const double u = (h[0] * p.x + h[1] * p.y + h[2]) / w;
+  const double v = (h[3] * p.x + h[4] * p.y + h[5]) / w;
+  const double j00 = (h[0] - u * h[6]) / w, j01 = (h[1] - u * h[7]) / w;
+  const double j10 = (h[3] - v * h[6]) / w, j11 = (h[4] - v * h[7]) / w;
+  return std::sqrt(std::abs(j00 * j11 - j01 * j10));
+}
+
 bool AreaRatioConsistent(const std::array<Point2d, 4>& model, const std::array<Point2d, 4>& scene,
                          double tolerance) {
   static constexpr int kTriangles[4][3] = {{0, 1, 2}, {0, 1, 3}, {0, 2, 3}, {1, 2, 3}};

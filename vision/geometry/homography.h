@@ -66,6 +66,10 @@ Eigen::Matrix3d FourPointHomography(const std::array<Eigen::Vector2d, 4>& from,
 // Maps a point; returns false if it lands at or behind the line at infinity (w <= 0).
 bool Apply(const Homography& h, const Point2d& p, Point2d* out);
 
+// Local scale of `h` at `p`: the square root of its Jacobian's determinant there (output pixels
+// per input pixel). `p` must map in front (Apply true).
+double LocalScale(const Homography& h, const Point2d& p);
+
 // Whether four correspondences can come from one orientation-preserving map: every triangle of the
 // four keeps its orientation, and the ratio of areas A(p1 p2 p4) / A(p1 p2 p3) changes by at most
 // `tolerance` times.

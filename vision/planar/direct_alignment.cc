@@ -185,16 +185,14 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
     return absl::InvalidArgumentError(
         absl::StrCat("model size ", model_width, "x", model_height, " is not positive"));
   }
+  const Point2d model_centre{model_width / 2.0, model_height / 2.0};
+  Point2d scene_centre;
+  if (!Apply(h, model_centre, &scene_centre)) {
+    return absl::NotFoundError("the homography puts the model behind the camera");
+  }
   const Eigen::Matrix3d model_to_scene =
       Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(h.data());
-  // Scene pixels per model pixel at the model's centre: the Jacobian's determinant.
-  const Eigen::Vector3d centre = model_to_scene * Eigen::Vector3d(model_width / 2.0, model_height / 2.0, 1);
-  if (!(centre.z() > 0)) return absl::NotFoundError("the homography puts the model behind the camera");
-  const double cu = centre.x() / centre.z(), cv_ = centre.y() / centre.z();
-  const Eigen::Matrix3d& m = model_to_scene;
-  const double j00 = (m(0, 0) - cu * m(2, 0)) / centre.z(), j01 = (m(0, 1) - cu * m(2, 1)) / centre.z();
-  const double j10 = (m(1, 0) - cv_ * m(2, 0)) / centre.z(), j11 = (m(1, 1) - cv_ * m(2, 1)) / centre.z();
-  const double scene_per_model = std::sqrt(std::abs(j00 * j11 - j01 * j10));
+  const double scene_per_model = LocalScale(h, model_centre);
   // The template: the picture at no finer than the scene's resolution.
   const double picture_per_model = static_cast<double>(picture.cols) / model_width;
   const double shrink = std::min(1.0, scene_per_model / picture_per_model);
@@ -218,7 +216,7 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
   from_normalised << radius, 0, (size.width - 1) / 2.0, 0, radius, (size.height - 1) / 2.0, 0, 0, 1;
   const Eigen::Matrix3d template_to_scene = model_to_scene * template_to_model * from_normalised;
   // The scene crop around the projected template, with room for the coarse blur.
-  const double scene_per_template = scene_per_model / std::min(cx, cy) ;
+  const double scene_per_template = scene_per_model / std::min(cx, cy);
   const double margin = 3 * options.coarse_blur * std::max(1.0, scene_per_template) + 2;
   double x0 = scene.cols, y0 = scene.rows, x1 = 0, y1 = 0;
   for (const auto& [x, y] : std::array<std::array<double, 2>, 4>{{{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}}) {
@@ -295,10 +293,10 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
     }
     FitLight(level, &p);
     double damping = 1e-3;
+    Eigen::MatrixXd jacobian;
+    Residuals res = Evaluate(level, p, &jacobian);
     for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
       if (stop && stop()) return absl::CancelledError("alignment was cancelled");
-      Eigen::MatrixXd jacobian;
-      const Residuals res = Evaluate(level, p, &jacobian);
       if (res.count < kMinSamples) {
         return absl::NotFoundError("too little of the model's picture is in the scene to align");
       }
@@ -314,14 +312,18 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
       }
       normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
       const double cost = Cost(res, c);
+      // A trial is evaluated with its Jacobian, so that an accepted one is the next iteration's.
       bool stepped = false;
       Params next = p;
+      Eigen::MatrixXd next_jacobian;
+      Residuals next_res;
       for (int attempt = 0; attempt < kMaxDampingTries && !stepped; ++attempt) {
         Eigen::Matrix<double, kParams, kParams> damped = normal;
         damped.diagonal() *= 1 + damping;
         const Params step = damped.ldlt().solve(-gradient);
         next = p + step;
-        if (step.allFinite() && Cost(Evaluate(level, next, nullptr), c) < cost) {
+        if (step.allFinite()) next_res = Evaluate(level, next, &next_jacobian);
+        if (step.allFinite() && Cost(next_res, c) < cost) {
           stepped = true;
           damping = std::max(1e-7, damping / 10);
         } else {
@@ -331,6 +333,8 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
       if (!stepped) break;
       const auto before = corners(p), after = corners(next);
       p = next;
+      res = std::move(next_res);
+      jacobian = std::move(next_jacobian);
       double moved = 0;
       for (int i = 0; i < 4; ++i) moved = std::max(moved, (before[i] - after[i]).norm());
       if (moved < options.converged_px) break;
@@ -349,7 +353,6 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
   DirectAlignment result;
   result.correlation_before = Correlation(tv, s0);
   result.correlation_after = Correlation(tv, s1);
-  result.samples = last.count;
   Eigen::Matrix3d refined = to_crop.inverse() * ToMatrix(p) * from_normalised.inverse() *
                             template_to_model.inverse();
   refined /= refined(2, 2);

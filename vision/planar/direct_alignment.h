@@ -17,18 +17,18 @@
 namespace vision {
 
 struct DirectAlignmentOptions {
-  // Template pixels used, those of the strongest gradients at each level.
+  // Template pixels used, those of the strongest gradients at each level. With a third of a
+  // soft-disc picture hidden, starts 2 px off at the corners converged in 6 of 6 seeded trials and
+  // starts 4 px off in none: the strongest gradients gather on a few edges, and the occluder can
+  // hide most of them. Samples spread over an 8 x 8 grid with a third, coarser level converged
+  // from 4 px in all 6, but lost 4 objects of 20 under 50 % occlusion in the bench (spread
+  // evenly, half the samples are hidden there, the limit of a median-based scale) and
+  // oxford_boat_1to6 (docs/results.md, run 29).
   int max_samples = 2000;
   // Gaussian blur of each level, coarse to fine, in template pixels (the scene is blurred as much
   // in its own pixels): the coarse level widens the basin of convergence, the fine one is exact.
   double coarse_blur = 2.0;
   double fine_blur = 0.7;
-  // With a third of a soft-disc picture hidden, starts 2 px off at the corners converged in 6 of
-  // 6 seeded trials and starts 4 px off in none: the strongest gradients gather on a few edges,
-  // and the occluder can hide most of them. Samples spread over an 8 x 8 grid and a third, coarser
-  // level converged from 4 px in all 6, but lost 4 objects of 20 under 50 % occlusion in the bench
-  // (spread evenly, half the samples are hidden there, the limit of a median-based scale) and
-  // oxford_boat_1to6 (docs/results.md, run 29).
   int max_iterations = 30;  // per level
   // A level ends when no corner of the picture moves more than this many scene pixels.
   double converged_px = 0.01;
@@ -40,7 +40,6 @@ struct DirectAlignment {
   // samples, at the given homography and at the result.
   double correlation_before = 0;
   double correlation_after = 0;
-  int samples = 0;  // fine-level samples inside the scene at the result
 };
 
 // Refines `h` (model pixels -> scene pixels) so that `picture`, the frontal model image of

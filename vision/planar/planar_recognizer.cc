@@ -276,16 +276,6 @@ class CornerGrid {
   std::vector<std::vector<int>> cells_;
 };
 
-// Local scale of `h` at `p`: the square root of its Jacobian's determinant.
-double LocalScale(const Homography& h, const Point2d& p) {
-  const double w = h[6] * p.x + h[7] * p.y + h[8];
-  const double u = (h[0] * p.x + h[1] * p.y + h[2]) / w;
-  const double v = (h[3] * p.x + h[4] * p.y + h[5]) / w;
-  const double j00 = (h[0] - u * h[6]) / w, j01 = (h[1] - u * h[7]) / w;
-  const double j10 = (h[3] - v * h[6]) / w, j11 = (h[4] - v * h[7]) / w;
-  return std::sqrt(std::abs(j00 * j11 - j01 * j10));
-}
-
 // The scale `h` predicts in the scene for model feature `f`.
 double ExpectedSigma(const Homography& h, const PlanarFeature& f) {
   return f.scale * LocalScale(h, {f.x, f.y});

@@ -196,6 +196,19 @@ TEST(EstimateHomography, OrderedSamplingFindsAFewGoodMatchesFirst) {
   EXPECT_LE(right_uniform, kTrials / 2);
 }
 
+// A similarity scales every neighbourhood by its scale; a perspective map shrinks what it pushes
+// away (w grows along x here).
+TEST(LocalScale, IsTheSimilaritysScaleAndShrinksWithDistance) {
+  const double a = 0.7;
+  const Homography similarity{1.5 * std::cos(a), -1.5 * std::sin(a), 30,
+                              1.5 * std::sin(a), 1.5 * std::cos(a), -20, 0, 0, 1};
+  EXPECT_NEAR(LocalScale(similarity, {0, 0}), 1.5, 1e-12);
+  EXPECT_NEAR(LocalScale(similarity, {400, -250}), 1.5, 1e-12);
+  const Homography perspective{1, 0, 0, 0, 1, 0, 0.001, 0, 1};
+  EXPECT_NEAR(LocalScale(perspective, {0, 0}), 1.0, 1e-12);
+  EXPECT_NEAR(LocalScale(perspective, {1000, 0}), std::sqrt(1.0 / 8), 1e-12);  // area 1 / w^3, w = 2
+}
+
 TEST(AreaRatio, AffineMapsAreConsistent) {
   const std::array<Point2d, 4> m{Point2d{0, 0}, Point2d{10, 0}, Point2d{3, 8}, Point2d{9, 9}};
   std::array<Point2d, 4> s;
