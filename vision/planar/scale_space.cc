@@ -185,11 +185,18 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(const BlobBudget& budget, dou
       const int margin = std::max(1, static_cast<int>(std::ceil(border * integration)));
       for (int y = margin; y < here.rows - margin; ++y) {
         const float* row = here.ptr<float>(y);
+        const float* upper = here.ptr<float>(y - 1);
+        const float* lower = here.ptr<float>(y + 1);
         for (int x = margin; x < here.cols - margin; ++x) {
           const float v = row[x];
           if (std::abs(v) < options_.min_blob_response) continue;
-          // A strict extremum of the same sign among its 26 neighbours (ties are not extrema).
+          // A strict extremum of the same sign among its 26 neighbours (ties are not extrema);
+          // its four nearest first, which most pixels fail.
           const float sign = v > 0 ? 1.f : -1.f;
+          if (sign * row[x - 1] >= sign * v || sign * row[x + 1] >= sign * v ||
+              sign * upper[x] >= sign * v || sign * lower[x] >= sign * v) {
+            continue;
+          }
           bool extremum = true;
           for (const cv::Mat* m : {&below, &here, &above}) {
             for (int dy = -1; dy <= 1 && extremum; ++dy) {
@@ -215,14 +222,12 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(const BlobBudget& budget, dou
           const double det = hxx * hyy - hxy * hxy;
           if (det <= 0 || (hxx + hyy) * (hxx + hyy) >= max_edge * det) continue;
           // Sub-pixel position from a parabola through the response on each axis.
-          const float* up = here.ptr<float>(y - 1);
-          const float* down = here.ptr<float>(y + 1);
           const float cxx = sign * (row[x - 1] - 2 * v + row[x + 1]);
-          const float cyy = sign * (up[x] - 2 * v + down[x]);
+          const float cyy = sign * (upper[x] - 2 * v + lower[x]);
           const float ox =
               cxx < 0 ? std::clamp(0.5f * sign * (row[x - 1] - row[x + 1]) / cxx, -0.5f, 0.5f) : 0;
           const float oy =
-              cyy < 0 ? std::clamp(0.5f * sign * (up[x] - down[x]) / cyy, -0.5f, 0.5f) : 0;
+              cyy < 0 ? std::clamp(0.5f * sign * (upper[x] - lower[x]) / cyy, -0.5f, 0.5f) : 0;
           ScaleKeypoint b;
           b.x = static_cast<float>(ToInput(x + ox, o));
           b.y = static_cast<float>(ToInput(y + oy, o));
