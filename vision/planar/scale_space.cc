@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -171,6 +173,8 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(const BlobBudget& budget, dou
   const double r = options_.max_blob_edge_ratio;
   const double max_edge = (r + 1) * (r + 1) / r;
   std::vector<cv::Mat> normalised(levels + 2);  // levels -1 .. levels_per_octave
+  const float threshold = static_cast<float>(options_.min_blob_response);
+  std::vector<uint8_t> candidate(image(first_octave(), 0).cols);
   for (int o = first_octave(); o < end_octave(); ++o) {
     for (int l = -1; l <= levels; ++l) {
       const double d = derivation(l);
@@ -187,16 +191,21 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(const BlobBudget& budget, dou
         const float* row = here.ptr<float>(y);
         const float* upper = here.ptr<float>(y - 1);
         const float* lower = here.ptr<float>(y + 1);
+        // A blob is a strict extremum of the same sign among its 26 neighbours (ties are not
+        // extrema). Candidates first: strong enough and beyond its four nearest neighbours, which
+        // most pixels are not; a loop without branches, which the compiler vectorises.
         for (int x = margin; x < here.cols - margin; ++x) {
           const float v = row[x];
-          if (std::abs(v) < options_.min_blob_response) continue;
-          // A strict extremum of the same sign among its 26 neighbours (ties are not extrema);
-          // its four nearest first, which most pixels fail.
+          const bool maximum = (v >= threshold) & (v > row[x - 1]) & (v > row[x + 1]) &
+                               (v > upper[x]) & (v > lower[x]);
+          const bool minimum = (v <= -threshold) & (v < row[x - 1]) & (v < row[x + 1]) &
+                               (v < upper[x]) & (v < lower[x]);
+          candidate[x] = maximum | minimum;
+        }
+        for (int x = margin; x < here.cols - margin; ++x) {
+          if (!candidate[x]) continue;
+          const float v = row[x];
           const float sign = v > 0 ? 1.f : -1.f;
-          if (sign * row[x - 1] >= sign * v || sign * row[x + 1] >= sign * v ||
-              sign * upper[x] >= sign * v || sign * lower[x] >= sign * v) {
-            continue;
-          }
           bool extremum = true;
           for (const cv::Mat* m : {&below, &here, &above}) {
             for (int dy = -1; dy <= 1 && extremum; ++dy) {
