@@ -28,6 +28,13 @@ void KeepStrongest(int max_keypoints, std::vector<ScaleKeypoint>* keypoints) {
   if (static_cast<int>(keypoints->size()) > max_keypoints) keypoints->resize(max_keypoints);
 }
 
+// The threshold a float compares with as a double would with `d`: v >= it exactly when
+// double(v) >= d, so that the scans compare floats only.
+float SmallestFloatAtLeast(double d) {
+  const float f = static_cast<float>(d);
+  return f < d ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+
 // Octave images carry blur 1.0 in their own pixels; the camera is assumed to give 0.5.
 constexpr double kOctaveBlur = 1.0;
 
@@ -103,6 +110,8 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
     return std::abs(v) * d * d;
   };
   cv::Mat dx, dy, xx, yy, xy, response;  // reused across levels: fresh buffers cost page faults
+  const float min_response = SmallestFloatAtLeast(options_.min_response);
+  std::vector<uint8_t> candidate(image(first_octave(), 0).cols);
   for (int o = first_octave(); o < end_octave(); ++o) {
     for (int l = 0; l < options_.levels_per_octave; ++l) {
       const cv::Mat& ld = image(o, l);
@@ -136,13 +145,17 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectCorners(int max_keypoints, double b
         const float* row = response.ptr<float>(y);
         const float* up = response.ptr<float>(y - 1);
         const float* down = response.ptr<float>(y + 1);
+        // Spatial maxima (ties go to the first in raster order) strong enough: found in a loop
+        // without branches, which the compiler vectorises, then checked one by one.
         for (int x = margin; x < response.cols - margin; ++x) {
           const float v = row[x];
-          if (v < options_.min_response) continue;
-          if (v <= row[x - 1] || v < row[x + 1] || v <= up[x - 1] || v <= up[x] || v <= up[x + 1] ||
-              v < down[x - 1] || v < down[x] || v < down[x + 1]) {
-            continue;
-          }
+          candidate[x] = (v >= min_response) & (v > row[x - 1]) & (v >= row[x + 1]) &
+                         (v > up[x - 1]) & (v > up[x]) & (v > up[x + 1]) & (v >= down[x - 1]) &
+                         (v >= down[x]) & (v >= down[x + 1]);
+        }
+        for (int x = margin; x < response.cols - margin; ++x) {
+          if (!candidate[x]) continue;
+          const float v = row[x];
           const double s = laplacian(o, l, x, y);
           if (s <= laplacian(o, l - 1, x, y) || s <= laplacian(o, l + 1, x, y)) continue;
           // Sub-pixel position from a parabola through the response on each axis.
@@ -173,7 +186,7 @@ std::vector<ScaleKeypoint> ScaleSpace::DetectBlobs(const BlobBudget& budget, dou
   const double r = options_.max_blob_edge_ratio;
   const double max_edge = (r + 1) * (r + 1) / r;
   std::vector<cv::Mat> normalised(levels + 2);  // levels -1 .. levels_per_octave
-  const float threshold = static_cast<float>(options_.min_blob_response);
+  const float threshold = SmallestFloatAtLeast(options_.min_blob_response);
   std::vector<uint8_t> candidate(image(first_octave(), 0).cols);
   for (int o = first_octave(); o < end_octave(); ++o) {
     for (int l = -1; l <= levels; ++l) {
