@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -143,12 +144,11 @@ void OursRecognize(benchmark::State& state, const vision::PlanarOptions& options
 
 void BM_OursFeatures(benchmark::State& state) { OursFeatures(state, vision::PlanarOptions{}); }
 void BM_OursRecognize(benchmark::State& state) { OursRecognize(state, vision::PlanarOptions{}); }
-// recog-bench planar --ablation's ours-blobs: blobs beside the corners (a quarter of the corner
-// limit when learning, 2 per 64-pixel square in a scene).
+// recog-bench planar --ablation's ours-blobs: every model learned with blobs beside its corners,
+// so scenes are searched for blobs too.
 vision::PlanarOptions WithBlobs() {
   vision::PlanarOptions options;
-  options.model_blob_share = 0.25;
-  options.scene_blobs_per_cell = 2;
+  options.blob_model_corners = std::numeric_limits<int>::max();
   return options;
 }
 void BM_OursBlobsFeatures(benchmark::State& state) { OursFeatures(state, WithBlobs()); }

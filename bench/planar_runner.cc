@@ -123,11 +123,11 @@ std::vector<std::unique_ptr<PlanarPipeline>> MakePipelines(bool ablation) {
         "ours-frontal", ours_with([](auto& o) { o.simulated_directions = 0; })));
     pipelines.push_back(MakeZernikePipeline(
         "ours-unexposed", ours_with([](auto& o) { o.simulated_gains.clear(); })));
-    pipelines.push_back(
-        MakeZernikePipeline("ours-blobs", ours_with([](auto& o) {
-          o.model_blob_share = 0.25;
-          o.scene_blobs_per_cell = 2;
-        })));
+    pipelines.push_back(MakeZernikePipeline(
+        "ours-corners", ours_with([](auto& o) { o.blob_model_corners = 0; })));
+    pipelines.push_back(MakeZernikePipeline("ours-blobs", ours_with([](auto& o) {
+      o.blob_model_corners = std::numeric_limits<int>::max();
+    })));
     pipelines.push_back(MakeZernikePipeline(
         "ours-unaligned", ours_with([](auto& o) { o.align_directly = false; })));
     pipelines.push_back(MakeZernikePipeline("ours-doubled", ours_with([](auto& o) {

@@ -12,8 +12,10 @@ namespace {
 constexpr std::string_view kMagic = "ZPLM";
 // 2: coarse-octave feature positions on the octave grid's true origin (1 placed them off).
 // 3: the frontal picture after the CAD format.
-constexpr uint32_t kFormatVersion = 3;
+// 4: whether the model was learned with blobs, one byte after the picture.
+constexpr uint32_t kFormatVersion = 4;
 constexpr uint32_t kFirstVersionWithPicture = 3;
+constexpr uint32_t kFirstVersionWithBlobFlag = 4;
 constexpr uint32_t kFirstReadableVersion = 1;
 constexpr uint32_t kMaxImageSide = 1 << 16;
 
@@ -79,6 +81,7 @@ std::string EncodePlanarModel(const PlanarModel& model) {
   w.Put(static_cast<uint32_t>(model.picture.height));
   w.PutRaw(std::string_view(reinterpret_cast<const char*>(model.picture.pixels.data()),
                             model.picture.pixels.size()));
+  w.Put(static_cast<uint8_t>(model.has_blobs ? 1 : 0));
   return std::move(w).Finish();
 }
 
@@ -160,6 +163,12 @@ absl::StatusOr<PlanarModel> DecodePlanarModel(std::string_view bytes) {
     for (uint8_t& v : model.picture.pixels) {
       if (!r.Get(&v)) return Malformed("truncated picture");
     }
+  }
+  if (version >= kFirstVersionWithBlobFlag) {
+    uint8_t has_blobs = 0;
+    if (!r.Get(&has_blobs)) return Malformed("truncated blob flag");
+    if (has_blobs > 1) return Malformed(absl::StrCat("blob flag ", has_blobs));
+    model.has_blobs = has_blobs == 1;
   }
   if (r.remaining() != 0) return Malformed(absl::StrCat(r.remaining(), " trailing bytes"));
   return model;

@@ -60,6 +60,9 @@ struct PlanarModel {
   int image_height = 0;
   double width_m = 0;  // physical width of the image, metres
   std::vector<PlanarFeature> features;
+  // Learned with blobs beside its corners (an image with few corners): scenes are then searched
+  // for blobs too. False in models encoded before format version 4.
+  bool has_blobs = false;
   // Empty in models encoded before format version 3: their homographies are not refined directly.
   PlanarPicture picture;
   // Optional: 4 model-image points and the CAD points (metres) they show, and the CAD file.

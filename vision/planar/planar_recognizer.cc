@@ -372,26 +372,32 @@ ScaleSpaceOptions SpaceOptions(const PlanarOptions& options) {
   return space;
 }
 
-// The strongest `max_corners` corners, then the strongest blobs `blobs` allows that repeat none
-// of them.
-std::vector<ScaleKeypoint> InterestPoints(const ScaleSpace& space, int max_corners,
-                                          const BlobBudget& blobs) {
-  std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
-  if (blobs.max_blobs > 0 && blobs.max_per_cell > 0) {
-    const std::vector<ScaleKeypoint> found = space.DetectBlobs(blobs, kSupport, points);
-    points.insert(points.end(), found.begin(), found.end());
-  }
-  return points;
+// Appends to `points` (corners of `space`) the strongest blobs `budget` allows that repeat none of
+// them.
+void AppendBlobs(const ScaleSpace& space, const BlobBudget& budget,
+                 std::vector<ScaleKeypoint>* points) {
+  if (budget.max_blobs <= 0 || budget.max_per_cell <= 0) return;
+  const std::vector<ScaleKeypoint> found = space.DetectBlobs(budget, kSupport, *points);
+  points->insert(points->end(), found.begin(), found.end());
 }
 
-// Blobs when learning from an image whose corners are limited to `max_corners`.
+// Blobs a model keeps of an image whose corners are limited to `max_corners`.
 BlobBudget ModelBlobs(const PlanarOptions& options, int max_corners) {
   return {.max_blobs = static_cast<int>(std::lround(options.model_blob_share * max_corners))};
 }
 
-// Blobs in a scene.
-BlobBudget SceneBlobs(const PlanarOptions& options) {
-  return {.max_per_cell = options.scene_blobs_per_cell, .cell_size = kSceneBlobCell};
+// The strongest `max_corners` corners of `space`, then its blobs if `blobs`.
+std::vector<ScaleKeypoint> ModelPoints(const ScaleSpace& space, int max_corners, bool blobs,
+                                       const PlanarOptions& options) {
+  std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
+  if (blobs) AppendBlobs(space, ModelBlobs(options, max_corners), &points);
+  return points;
+}
+
+// Whether a model whose frontal image has `corners` corners is learned with blobs.
+bool LearnsBlobs(size_t corners, const PlanarOptions& options) {
+  return options.model_blob_share > 0 &&
+         corners < static_cast<size_t>(std::max(0, options.blob_model_corners));
 }
 
 // How many of the correspondences `h` maps within `distance` of their scene points.
@@ -487,8 +493,10 @@ struct PlanarCatalogue::Index {
 
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
                                                  const PlanarOptions& options) {
-  return InterestPoints(ScaleSpace(gray, SpaceOptions(options)), max_corners,
-                        ModelBlobs(options, max_corners));
+  const ScaleSpace space(gray, SpaceOptions(options));
+  std::vector<ScaleKeypoint> points = ModelPoints(space, max_corners, false, options);
+  if (LearnsBlobs(points.size(), options)) AppendBlobs(space, ModelBlobs(options, max_corners), &points);
+  return points;
 }
 
 PlanarOptions PaperOptions() {
@@ -498,8 +506,7 @@ PlanarOptions PaperOptions() {
   o.ratio_test = 1.0f;
   o.simulated_directions = 0;
   o.simulated_gains.clear();
-  o.model_blob_share = 0;
-  o.scene_blobs_per_cell = 0;
+  o.blob_model_corners = 0;
   o.align_directly = false;
   return o;
 }
@@ -524,9 +531,9 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   model.picture = PictureOf(gray);
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray, SpaceOptions(options));
-  const std::vector<ScaleKeypoint> corners =
-      InterestPoints(space, options.max_model_features,
-                     ModelBlobs(options, options.max_model_features));
+  std::vector<ScaleKeypoint> corners = ModelPoints(space, options.max_model_features, false, options);
+  model.has_blobs = LearnsBlobs(corners.size(), options);
+  if (model.has_blobs) AppendBlobs(space, ModelBlobs(options, options.max_model_features), &corners);
   if (static_cast<int>(corners.size()) < options.min_inliers) {
     return absl::InvalidArgumentError(absl::StrCat(
         "model image has too little texture: ", corners.size(), " interest points, at least ",
@@ -544,8 +551,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     const ScaleSpace view_space(view.gray, SpaceOptions(options));
     std::vector<ScaleKeypoint> view_corners;
     for (const ScaleKeypoint& k :
-         InterestPoints(view_space, options.max_model_features,
-                        ModelBlobs(options, options.max_model_features))) {
+         ModelPoints(view_space, options.max_model_features, model.has_blobs, options)) {
       if (static_cast<int>(view_corners.size()) >= options.max_view_features) break;
       const int x = std::clamp(static_cast<int>(std::lround(k.x)), 0, view.inside.cols - 1);
       const int y = std::clamp(static_cast<int>(std::lround(k.y)), 0, view.inside.rows - 1);
@@ -571,8 +577,7 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
     gray.convertTo(exposed, CV_8U, gain);  // saturates at 255, as a sensor does
     const ScaleSpace view_space(exposed, SpaceOptions(options));
     if (!Describe(view_space,
-                  InterestPoints(view_space, options.max_view_features,
-                                 ModelBlobs(options, options.max_view_features)),
+                  ModelPoints(view_space, options.max_view_features, model.has_blobs, options),
                   kNoWarp, 1, stop, &model, &sensitivity_magnitude, &sensitivity_phase)) {
       return absl::CancelledError("learning was cancelled");
     }
@@ -607,6 +612,8 @@ absl::StatusOr<std::shared_ptr<const PlanarCatalogue>> PlanarCatalogue::Build(
     rows += static_cast<int>(e.model->features.size());
   }
   std::shared_ptr<PlanarCatalogue> catalogue(new PlanarCatalogue());
+  catalogue->has_blobs_ = std::any_of(entries.begin(), entries.end(),
+                                      [](const PlanarCatalogueEntry& e) { return e.model->has_blobs; });
   catalogue->descriptor_ = descriptor;
   catalogue->index_ = std::make_unique<Index>();
   Index& index = *catalogue->index_;
@@ -653,8 +660,11 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   // 1. Interest points and their descriptors.
   auto start = std::chrono::steady_clock::now();
   const ScaleSpace space(gray, SpaceOptions(options));
-  const std::vector<ScaleKeypoint> corners =
-      InterestPoints(space, options.max_scene_features, SceneBlobs(options));
+  std::vector<ScaleKeypoint> corners = space.DetectCorners(options.max_scene_features, kSupport);
+  if (catalogue.has_blobs() && options.scene_blobs_per_cell > 0) {
+    AppendBlobs(space, {.max_per_cell = options.scene_blobs_per_cell, .cell_size = kSceneBlobCell},
+                &corners);
+  }
   if (stopped()) return cancelled();
   const PlanarCatalogue::Index& index = catalogue.index();
   cv::Mat queries(static_cast<int>(corners.size()), DescriptorSize(options.descriptor), CV_32F);

@@ -32,15 +32,18 @@ struct PlanarOptions {
   HomographyMethod homography = HomographyMethod::kRansac;
   int max_scene_features = 2000;   // strongest corners kept in a scene
   int max_model_features = 1000;   // strongest corners kept when learning
-  // Blobs (scale-space Laplacian extrema) kept beside the corners, so that objects with few corners
-  // (dots, soft shapes, blurred prints) still have interest points. When learning, at most
-  // model_blob_share * max_model_features of them (a model with few corners needs its blobs
-  // most, and is learned once). In a scene, at most scene_blobs_per_cell in each 64-pixel square:
-  // a budget per region, because a share of the whole scene went to the clutter's strong blobs
-  // and left a low-contrast object none (docs/results.md, run 23). 0 and 0, corners only, by
-  // default: see docs/results.md for the runs (recog-bench planar --ablation: ours-blobs).
-  double model_blob_share = 0;
-  int scene_blobs_per_cell = 0;
+  // Blobs (scale-space Laplacian extrema) beside the corners, for objects with few corners (dots,
+  // soft shapes, blurred prints). A model is learned with blobs when its frontal image has fewer
+  // than `blob_model_corners` corners: 4 times min_inliers, since a view that shows a quarter of
+  // them again falls short of min_inliers. It then keeps at most model_blob_share *
+  // max_model_features blobs an image. A scene is searched for blobs only against a catalogue
+  // holding such a model, at most scene_blobs_per_cell in each 64-pixel square: a budget per region,
+  // because a share of the whole scene went to the clutter's strong blobs and left a low-contrast
+  // object none (docs/results.md, run 23). Blobs for every model cost textured objects accuracy
+  // (docs/results.md, runs 27 and 30). 0 corners: never (the paper).
+  int blob_model_corners = 32;
+  double model_blob_share = 0.25;
+  int scene_blobs_per_cell = 2;
   float ratio_test = 0.85f;        // nearest / second-nearest distance; 1 disables
   double inlier_threshold_px = 4;  // reprojection distance of an inlier, scene pixels
   int min_inliers = 8;
@@ -76,10 +79,9 @@ struct PlanarOptions {
 // Kim and Kweon as published: Zernike magnitudes and LMedS.
 PlanarOptions PaperOptions();
 
-// The interest points the recogniser describes in `gray` (CV_8UC1) under `options`: the strongest
-// `max_corners` corners (options.max_model_features when learning, max_scene_features in a scene),
-// then the strongest blobs, at most model_blob_share * max_corners of them. For evaluation: recog-bench
-// repeatability.
+// The interest points the recogniser learns from `gray` (CV_8UC1) under `options`: the strongest
+// `max_corners` corners, then, if they are fewer than options.blob_model_corners, the strongest
+// blobs, at most model_blob_share * max_corners of them. For evaluation: recog-bench repeatability.
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
                                                  const PlanarOptions& options = {});
 
@@ -107,6 +109,8 @@ class PlanarCatalogue {
 
   const std::vector<PlanarCatalogueEntry>& entries() const { return entries_; }
   DescriptorKind descriptor() const { return descriptor_; }
+  // Whether a model was learned with blobs, so that scenes are searched for blobs too.
+  bool has_blobs() const { return has_blobs_; }
 
   struct Index;  // defined in the .cc: keeps OpenCV's flann out of this header
   const Index& index() const { return *index_; }
@@ -115,6 +119,7 @@ class PlanarCatalogue {
   PlanarCatalogue() = default;
   std::vector<PlanarCatalogueEntry> entries_;
   DescriptorKind descriptor_ = DescriptorKind::kPhase;
+  bool has_blobs_ = false;
   std::unique_ptr<Index> index_;
 };
 

@@ -33,14 +33,17 @@ PlanarModel Sample() {
   m.picture.width = 4;
   m.picture.height = 3;
   for (int i = 0; i < 12; ++i) m.picture.pixels.push_back(static_cast<uint8_t>(20 * i));
+  m.has_blobs = true;
   return m;
 }
 
-// The bytes of `m` as format version `version` (1 or 2) wrote them: no picture.
+// The bytes of `m` as format version `version` (1, 2 or 3) wrote them: no blob flag, and before
+// version 3 no picture.
 std::string EncodeAsVersion(PlanarModel m, char version) {
-  m.picture = {};
+  if (version < 3) m.picture = {};
   std::string bytes = EncodePlanarModel(m);
-  bytes.resize(bytes.size() - 8);  // the empty picture's width and height
+  bytes.resize(bytes.size() - 1);                  // the blob flag
+  if (version < 3) bytes.resize(bytes.size() - 8);  // the empty picture's width and height
   bytes[4] = version;
   return bytes;
 }
@@ -64,6 +67,7 @@ TEST(PlanarModelCodec, RoundTripIsExact) {
   EXPECT_EQ(decoded->picture.width, 4);
   EXPECT_EQ(decoded->picture.height, 3);
   EXPECT_EQ(decoded->picture.pixels, m.picture.pixels);
+  EXPECT_TRUE(decoded->has_blobs);
   PlanarModel none = m;
   none.picture = {};
   const auto without = DecodePlanarModel(EncodePlanarModel(none));
@@ -73,8 +77,8 @@ TEST(PlanarModelCodec, RoundTripIsExact) {
 
 TEST(PlanarModelCodec, RejectsAPictureOfAbsurdSize) {
   std::string bytes = EncodePlanarModel(Sample());
-  // The picture's width is the u32 just before its 8 bytes of height and 12 pixels.
-  const size_t width_at = bytes.size() - 12 - 8;
+  // The picture's width is the u32 just before its 4 bytes of height, 12 pixels and the blob flag.
+  const size_t width_at = bytes.size() - 1 - 12 - 8;
   bytes[width_at + 2] = '\x01';  // 65540 wide
   const auto decoded = DecodePlanarModel(bytes);
   ASSERT_FALSE(decoded.ok());
@@ -90,6 +94,22 @@ TEST(PlanarModelCodec, ReadsVersionTwoWithoutAPicture) {
   EXPECT_EQ(decoded->cad_format, "ply");
 }
 
+TEST(PlanarModelCodec, ReadsVersionThreeWithoutTheBlobFlag) {
+  const PlanarModel m = Sample();
+  const auto decoded = DecodePlanarModel(EncodeAsVersion(m, 3));
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_FALSE(decoded->has_blobs);
+  EXPECT_EQ(decoded->picture.pixels, m.picture.pixels);
+}
+
+TEST(PlanarModelCodec, RejectsABlobFlagOtherThanZeroOrOne) {
+  std::string bytes = EncodePlanarModel(Sample());
+  bytes.back() = '\x02';
+  const auto decoded = DecodePlanarModel(bytes);
+  ASSERT_FALSE(decoded.ok());
+  EXPECT_NE(decoded.status().message().find("blob flag"), std::string::npos);
+}
+
 TEST(PlanarModelCodec, EveryTruncationIsAnErrorNotACrash) {
   const std::string bytes = EncodePlanarModel(Sample());
   for (size_t n = 0; n < bytes.size(); ++n) {
@@ -103,10 +123,10 @@ TEST(PlanarModelCodec, RejectsForeignAndFutureData) {
   std::string bytes = EncodePlanarModel(Sample());
   EXPECT_FALSE(DecodePlanarModel("PNG\x0d\x0a not a model").ok());
   std::string future = bytes;
-  future[4] = 4;  // format version
+  future[4] = 5;  // format version
   const auto decoded = DecodePlanarModel(future);
   EXPECT_FALSE(decoded.ok());
-  EXPECT_NE(decoded.status().message().find("version 4"), std::string::npos);
+  EXPECT_NE(decoded.status().message().find("version 5"), std::string::npos);
   EXPECT_FALSE(DecodePlanarModel(bytes + "x").ok());
 }
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <memory>
 #include <random>
 #include <tuple>
 #include <vector>
@@ -270,13 +272,12 @@ void ExpectFoundPrecisely(const PlanarOptions& options, const cv::Mat& backgroun
 // A smooth picture found from 11 blobs: their fit is pixels off at the corners, and direct
 // alignment of the model's picture makes it exact.
 TEST(RecognizePlanar, DirectAlignmentMakesAFitOnAFewBlobsExact) {
-  PlanarOptions options;
-  options.model_blob_share = 0.25;
-  options.scene_blobs_per_cell = 2;
+  const PlanarOptions options;
   PlanarOptions unaligned = options;
   unaligned.align_directly = false;
   const cv::Mat model = SoftDiscs(256, 192, 10);
   const auto catalogue = CatalogueOf({model}, options);
+  ASSERT_TRUE(catalogue->has_blobs());
   ASSERT_FALSE(catalogue->entries()[0].model->picture.pixels.empty());
   const cv::Mat h = Similarity(0.9, 25, 200, 60);
   const cv::Mat scene = Scene(model, h, 110);
@@ -301,6 +302,45 @@ TEST(LearnPlanarModel, KeepsAPictureAtMost320PixelsLong) {
   EXPECT_EQ(large->picture.width, 320);
   EXPECT_EQ(large->picture.height, 200);
   EXPECT_EQ(large->picture.pixels.size(), 320u * 200u);
+}
+
+// Blobs are learned for a picture with few corners only, and a catalogue searches scenes for them
+// only when it holds such a model.
+TEST(LearnPlanarModel, LearnsBlobsOnlyFromAPictureWithFewCorners) {
+  const PlanarOptions options;
+  const cv::Mat soft = SoftDiscs(256, 192, 10);
+  const cv::Mat textured = Texture(320, 240, 7);
+  ASSERT_LT(DetectPlanarKeypoints(soft, options.max_model_features, PaperOptions()).size(),
+            static_cast<size_t>(options.blob_model_corners));
+  ASSERT_GE(DetectPlanarKeypoints(textured, options.max_model_features, PaperOptions()).size(),
+            static_cast<size_t>(options.blob_model_corners));
+  const auto soft_model = LearnPlanarModel(soft, 0.2, options);
+  const auto textured_model = LearnPlanarModel(textured, 0.2, options);
+  ASSERT_TRUE(soft_model.ok() && textured_model.ok());
+  EXPECT_TRUE(soft_model->has_blobs);
+  EXPECT_FALSE(textured_model->has_blobs);
+  PlanarOptions never = options;
+  never.blob_model_corners = 0;
+  const auto soft_without = LearnPlanarModel(soft, 0.2, never);
+  ASSERT_TRUE(soft_without.ok()) << soft_without.status();
+  EXPECT_FALSE(soft_without->has_blobs);
+  EXPECT_GT(soft_model->features.size(), soft_without->features.size());
+
+  const auto entry = [](const absl::StatusOr<PlanarModel>& m) {
+    return PlanarCatalogueEntry{"m", std::make_shared<PlanarModel>(*m)};
+  };
+  const auto textured_only = PlanarCatalogue::Build({entry(textured_model)}, options.descriptor);
+  const auto mixed =
+      PlanarCatalogue::Build({entry(textured_model), entry(soft_model)}, options.descriptor);
+  ASSERT_TRUE(textured_only.ok() && mixed.ok());
+  EXPECT_FALSE((*textured_only)->has_blobs());
+  EXPECT_TRUE((*mixed)->has_blobs());
+  // Blobs in the scene only against the catalogue that needs them.
+  const cv::Mat scene = Scene(textured, Similarity(0.9, 25, 160, 40), 5);
+  const auto corners_only = RecognizePlanar(**textured_only, scene, options);
+  const auto with_blobs = RecognizePlanar(**mixed, scene, options);
+  ASSERT_TRUE(corners_only.ok() && with_blobs.ok());
+  EXPECT_GT(with_blobs->scene_features, corners_only->scene_features);
 }
 
 TEST(RecognizePlanar, FindsAWarpedObjectInClutterPrecisely) {
@@ -551,8 +591,7 @@ TEST(RecognizePlanar, LookalikeThatLearnedOtherPointsOfTheSharedHalfIsNotReporte
   cv::Mat second = first.clone();
   other(cv::Rect(200, 0, 200, 400)).copyTo(second(cv::Rect(200, 0, 200, 400)));
   PlanarOptions options;
-  options.model_blob_share = 0.25;
-  options.scene_blobs_per_cell = 2;
+  options.blob_model_corners = std::numeric_limits<int>::max();  // blobs for textured models too
   const auto catalogue = CatalogueOf({first, second}, options);
   for (int shown = 0; shown < 2; ++shown) {
     const cv::Mat scene = Scene(shown == 0 ? first : second, Similarity(0.9, 25, 160, 40), 103);
@@ -569,8 +608,7 @@ TEST(RecognizePlanar, LookalikeThatLearnedOtherPointsOfTheSharedHalfIsNotReporte
 // reported the texture present with score 1 (docs/results.md, run 23).
 TEST(RecognizePlanar, APointFoundAtSeveralScalesIsOneInlier) {
   PlanarOptions options;
-  options.model_blob_share = 0.25;
-  options.scene_blobs_per_cell = 2;
+  options.blob_model_corners = std::numeric_limits<int>::max();  // blobs for a textured model too
   const auto catalogue = CatalogueOf({Texture(256, 256, 71)}, options);
   const auto result = RecognizePlanar(*catalogue, Texture(320, 240, 72), options);
   ASSERT_TRUE(result.ok());
