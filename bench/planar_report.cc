@@ -71,6 +71,13 @@ void WritePeer(JsonWriter& json, const SiftPeerOptions& o) {
       .EndObject();
 }
 
+// A pipeline's tally over every suite but the catalogue-scaling ones: empty when only those ran.
+const Tally& Overall(const PlanarBenchResult& r, const std::string& pipeline) {
+  static const Tally kNone;
+  const auto it = r.overall.find(pipeline);
+  return it == r.overall.end() ? kNone : it->second;
+}
+
 }  // namespace
 
 void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
@@ -107,7 +114,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   out << "\n";
   auto row = [&](const char* label, auto value) {
     out << absl::StrFormat("%-28s", label);
-    for (const std::string& p : r.pipelines) out << absl::StrFormat("%15s", value(r.overall.at(p)));
+    for (const std::string& p : r.pipelines) out << absl::StrFormat("%15s", value(Overall(r, p)));
     out << "\n";
   };
   row("recognition rate", [](const Tally& t) { return Percent(t.recognition_rate()); });
@@ -121,7 +128,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
   row("wrong pose (present, > thr)",
       [](const Tally& t) { return absl::StrFormat("%d", t.wrong_pose); });
   row("mean corner error px", [](const Tally& t) { return Fixed(t.mean_corner_error_px(), 1, 2); });
-  const Tally& peer = r.overall.at(kPeer);
+  const Tally& peer = Overall(r, kPeer);
   // Over the objects both this pipeline and the peer found, this one's error / the peer's.
   row("  where sift found it too", [&](const Tally& t) {
     if (&t == &peer) return std::string("-");
@@ -138,7 +145,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
       [](const Tally& t) { return Fixed(Quotient(t.stage_sum.verify_ms, t.scenes), 1, 1); });
   for (const std::string& p : r.pipelines) {
     if (p == kPeer) continue;
-    const Tally& t = r.overall.at(p);
+    const Tally& t = Overall(r, p);
     out << absl::StrFormat("%s / %s: recognition rate x%.2f, ms per image x%.2f (CPU x%.2f)\n", p,
                            kPeer, Quotient(t.recognition_rate(), peer.recognition_rate()),
                            Quotient(t.ms_per_image(), peer.ms_per_image()),
@@ -151,7 +158,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
     for (std::string_view split : {kTuningSplit, kTestSplit}) {
       out << absl::StrFormat("%-28s", std::string(split) + std::string(label));
       for (const std::string& p : r.pipelines) {
-        out << absl::StrFormat("%15s", value(r.overall.at(p), split));
+        out << absl::StrFormat("%15s", value(Overall(r, p), split));
       }
       out << "\n";
     }
@@ -163,7 +170,7 @@ void PrintPlanarTable(const PlanarBenchResult& r, std::ostream& out) {
     return Fixed(t.mean_corner_error_px(split), 1, 3);
   });
 
-  const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
+  const ScoreCalibration& calibration = Overall(r, kOurs).calibration;
   out << absl::StrFormat(
       "\nScore calibration (%s; every hypothesis with a homography): ECE %.3f\n", kOurs,
       calibration.expected_calibration_error());
@@ -197,7 +204,7 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
   json.BeginObject().StringField("suite", "planar");
 
   json.BeginObject("pipelines");
-  for (const std::string& p : r.pipelines) WriteTally(json.Key(p), r.overall.at(p));
+  for (const std::string& p : r.pipelines) WriteTally(json.Key(p), Overall(r, p));
   json.EndObject();
 
   json.BeginObject("conditions");
@@ -210,11 +217,11 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
   }
   json.EndObject();
 
-  const Tally& peer = r.overall.at(kPeer);
+  const Tally& peer = Overall(r, kPeer);
   json.BeginObject("ratios");
   for (const std::string& p : r.pipelines) {
     if (p == kPeer) continue;
-    const Tally& t = r.overall.at(p);
+    const Tally& t = Overall(r, p);
     json.BeginObject(p + "_vs_" + kPeer)
         .NumberField("recognition_rate", Quotient(t.recognition_rate(), peer.recognition_rate()))
         .NumberField("ms_per_image", Quotient(t.ms_per_image(), peer.ms_per_image()))
@@ -234,7 +241,7 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
     json.BeginObject(key);
     for (std::string_view split : {kTuningSplit, kTestSplit}) {
       json.BeginObject(split);
-      for (const std::string& p : r.pipelines) json.NumberField(p, value(r.overall.at(p), split));
+      for (const std::string& p : r.pipelines) json.NumberField(p, value(Overall(r, p), split));
       json.EndObject();
     }
     json.EndObject();
@@ -246,7 +253,7 @@ std::string PlanarJson(const PlanarBenchResult& r, const RunInfo& info) {
     return t.mean_corner_error_px(split);
   });
 
-  const ScoreCalibration& calibration = r.overall.at(kOurs).calibration;
+  const ScoreCalibration& calibration = Overall(r, kOurs).calibration;
   json.BeginObject("calibration")
       .StringField("pipeline", kOurs)
       .NumberField("ece", calibration.expected_calibration_error())
