@@ -394,10 +394,15 @@ std::vector<ScaleKeypoint> ModelPoints(const ScaleSpace& space, int max_corners,
   return points;
 }
 
-// Whether a model whose frontal image has `corners` corners is learned with blobs.
-bool LearnsBlobs(size_t corners, const PlanarOptions& options) {
-  return options.model_blob_share > 0 &&
-         corners < static_cast<size_t>(std::max(0, options.blob_model_corners));
+// The points a model learns from its frontal image `space`: its corners, and its blobs too when
+// the corners are fewer than options.blob_model_corners, as `*blobs` then says.
+std::vector<ScaleKeypoint> FrontalPoints(const ScaleSpace& space, int max_corners,
+                                         const PlanarOptions& options, bool* blobs) {
+  std::vector<ScaleKeypoint> points = space.DetectCorners(max_corners, kSupport);
+  *blobs = options.model_blob_share > 0 &&
+           points.size() < static_cast<size_t>(std::max(0, options.blob_model_corners));
+  if (*blobs) AppendBlobs(space, ModelBlobs(options, max_corners), &points);
+  return points;
 }
 
 // How many of the correspondences `h` maps within `distance` of their scene points.
@@ -493,10 +498,8 @@ struct PlanarCatalogue::Index {
 
 std::vector<ScaleKeypoint> DetectPlanarKeypoints(const cv::Mat& gray, int max_corners,
                                                  const PlanarOptions& options) {
-  const ScaleSpace space(gray, SpaceOptions(options));
-  std::vector<ScaleKeypoint> points = ModelPoints(space, max_corners, false, options);
-  if (LearnsBlobs(points.size(), options)) AppendBlobs(space, ModelBlobs(options, max_corners), &points);
-  return points;
+  bool blobs = false;
+  return FrontalPoints(ScaleSpace(gray, SpaceOptions(options)), max_corners, options, &blobs);
 }
 
 PlanarOptions PaperOptions() {
@@ -531,9 +534,8 @@ absl::StatusOr<PlanarModel> LearnPlanarModel(const cv::Mat& gray, double width_m
   model.picture = PictureOf(gray);
   std::vector<float> sensitivity_magnitude, sensitivity_phase;
   const ScaleSpace space(gray, SpaceOptions(options));
-  std::vector<ScaleKeypoint> corners = ModelPoints(space, options.max_model_features, false, options);
-  model.has_blobs = LearnsBlobs(corners.size(), options);
-  if (model.has_blobs) AppendBlobs(space, ModelBlobs(options, options.max_model_features), &corners);
+  const std::vector<ScaleKeypoint> corners =
+      FrontalPoints(space, options.max_model_features, options, &model.has_blobs);
   if (static_cast<int>(corners.size()) < options.min_inliers) {
     return absl::InvalidArgumentError(absl::StrCat(
         "model image has too little texture: ", corners.size(), " interest points, at least ",
@@ -612,8 +614,9 @@ absl::StatusOr<std::shared_ptr<const PlanarCatalogue>> PlanarCatalogue::Build(
     rows += static_cast<int>(e.model->features.size());
   }
   std::shared_ptr<PlanarCatalogue> catalogue(new PlanarCatalogue());
-  catalogue->has_blobs_ = std::any_of(entries.begin(), entries.end(),
-                                      [](const PlanarCatalogueEntry& e) { return e.model->has_blobs; });
+  catalogue->has_blobs_ = std::any_of(entries.begin(), entries.end(), [](const auto& e) {
+    return e.model->has_blobs;
+  });
   catalogue->descriptor_ = descriptor;
   catalogue->index_ = std::make_unique<Index>();
   Index& index = *catalogue->index_;
@@ -661,7 +664,7 @@ absl::StatusOr<PlanarRecognition> RecognizePlanar(const PlanarCatalogue& catalog
   auto start = std::chrono::steady_clock::now();
   const ScaleSpace space(gray, SpaceOptions(options));
   std::vector<ScaleKeypoint> corners = space.DetectCorners(options.max_scene_features, kSupport);
-  if (catalogue.has_blobs() && options.scene_blobs_per_cell > 0) {
+  if (catalogue.has_blobs()) {
     AppendBlobs(space, {.max_per_cell = options.scene_blobs_per_cell, .cell_size = kSceneBlobCell},
                 &corners);
   }

@@ -37,10 +37,10 @@ struct PlanarOptions {
   // than `blob_model_corners` corners: 4 times min_inliers, since a view that shows a quarter of
   // them again falls short of min_inliers. It then keeps at most model_blob_share *
   // max_model_features blobs an image. A scene is searched for blobs only against a catalogue
-  // holding such a model, at most scene_blobs_per_cell in each 64-pixel square: a budget per region,
-  // because a share of the whole scene went to the clutter's strong blobs and left a low-contrast
-  // object none (docs/results.md, run 23). Blobs for every model cost textured objects accuracy
-  // (docs/results.md, runs 27 and 30). 0 corners: never (the paper).
+  // holding such a model, at most scene_blobs_per_cell in each 64-pixel square: a budget per
+  // region, because a share of the whole scene went to the clutter's strong blobs and left a
+  // low-contrast object none (docs/results.md, run 23). Blobs for every model cost textured
+  // objects accuracy (docs/results.md, runs 27 and 30). 0 corners: never (the paper).
   int blob_model_corners = 32;
   double model_blob_share = 0.25;
   int scene_blobs_per_cell = 2;
