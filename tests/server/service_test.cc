@@ -17,6 +17,7 @@
 #include "health.grpc.pb.h"
 #include "server/admission_gate.h"
 #include "tests/server/test_server.h"
+#include "tests/vision/planar/soft_discs.h"
 
 namespace {
 
@@ -329,6 +330,28 @@ TEST_F(ServiceTest, RecognizeRestrictsToObjectIds) {
   std::set<std::string> seen;
   for (const rv1::Detection& d : response.detections()) seen.insert(d.object().id());
   EXPECT_EQ(seen, (std::set<std::string>{a.id(), b.id()}));
+}
+
+// A picture with few corners is learned with blobs, and the store keeps that: the scene is then
+// searched for blobs too, and the object is found.
+TEST_F(ServiceTest, APictureWithFewCornersIsFoundThroughItsBlobs) {
+  const cv::Mat soft = vision::SoftDiscs(256, 192, 10);
+  rv1::LearnObjectResponse learned;
+  ASSERT_TRUE(Learn(PlanarLearnRequest("soft", EncodePng(soft)), &learned).ok());
+  cv::Mat scene = TexturedImage(560, 420, 21);
+  const double c = std::cos(CV_PI / 18), s = std::sin(CV_PI / 18);
+  const cv::Mat h = (cv::Mat_<double>(3, 3) << c, -s, 200, s, c, 60, 0, 0, 1);
+  cv::Mat warped, mask;
+  cv::warpPerspective(soft, warped, h, scene.size(), cv::INTER_LINEAR);
+  cv::warpPerspective(cv::Mat(soft.size(), CV_8UC1, cv::Scalar(255)), mask, h, scene.size(),
+                      cv::INTER_NEAREST);
+  warped.copyTo(scene, mask);
+  rv1::RecognizeResponse response;
+  ASSERT_TRUE(Recognize(RecognizeRequestFor(EncodePng(scene)), &response).ok());
+  ASSERT_GE(response.detections_size(), 1);
+  const rv1::Detection& d = response.detections(0);
+  EXPECT_EQ(d.object().id(), learned.object().id());
+  EXPECT_TRUE(d.present()) << d.inliers() << " inliers";
 }
 
 TEST_F(ServiceTest, RecognizeBadInput) {
