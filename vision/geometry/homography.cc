@@ -157,14 +157,20 @@ bool MinimiseTransferError(std::span<const Point2d> model, std::span<const Point
     damped.diagonal() *= 1 + lambda;
     const Vector8 step = damped.ldlt().solve(-jtr);
     const Vector8 next = p + step;
-    const double next_cost = cost(next, nullptr, nullptr);
+    // The trial's normal equations too: most steps are taken, and then they are the next
+    // iteration's.
+    Matrix8 next_jtj;
+    Vector8 next_jtr;
+    const double next_cost = cost(next, &next_jtj, &next_jtr);
     if (!(next_cost < current)) {
       lambda *= 10;
       continue;
     }
     const bool converged = current - next_cost <= 1e-12 * current;
     p = next;
-    current = cost(p, &jtj, &jtr);
+    current = next_cost;
+    jtj = next_jtj;
+    jtr = next_jtr;
     improved = true;
     lambda = std::max(lambda / 10, 1e-9);
     if (converged) break;
