@@ -225,8 +225,10 @@ class PlanarFamily final : public ModelFamily {
     stored.method = std::string(vision::kPlanarModelMethod);
     stored.parameters =
         absl::StrCat("max_model_features=", vision::PlanarOptions{}.max_model_features);
-    stored.summary = absl::StrFormat("features=%d image=%dx%d width_m=%g", model->features.size(),
-                                     model->image_width, model->image_height, planar.width_m());
+    // "blobs" says that the picture had few corners and blobs were learned beside them.
+    stored.summary = absl::StrFormat("features=%d image=%dx%d width_m=%g%s", model->features.size(),
+                                     model->image_width, model->image_height, planar.width_m(),
+                                     model->has_blobs ? " blobs" : "");
     stored.blob = vision::EncodePlanarModel(*model);
     return stored;
   }

@@ -132,8 +132,8 @@ TEST_F(ServiceTest, LearnCreatesObjectVersionOne) {
   EXPECT_GT(response.model().model_bytes(), 0u);
   EXPECT_GT(response.model().created().seconds(), 0);
   EXPECT_TRUE(response.model().summary().starts_with("features=")) << response.model().summary();
-  EXPECT_NE(response.model().summary().find("image=320x240 width_m=0.2"), std::string::npos)
-      << response.model().summary();
+  EXPECT_TRUE(response.model().summary().ends_with("image=320x240 width_m=0.2"))
+      << response.model().summary();  // a textured picture: no blobs
   EXPECT_GT(response.learn_ms(), 0);
 }
 
@@ -338,6 +338,7 @@ TEST_F(ServiceTest, APictureWithFewCornersIsFoundThroughItsBlobs) {
   const cv::Mat soft = vision::SoftDiscs(256, 192, 10);
   rv1::LearnObjectResponse learned;
   ASSERT_TRUE(Learn(PlanarLearnRequest("soft", EncodePng(soft)), &learned).ok());
+  EXPECT_TRUE(learned.model().summary().ends_with(" blobs")) << learned.model().summary();
   cv::Mat scene = TexturedImage(560, 420, 21);
   const double c = std::cos(CV_PI / 18), s = std::sin(CV_PI / 18);
   const cv::Mat h = (cv::Mat_<double>(3, 3) << c, -s, 200, s, c, 60, 0, 0, 1);
