@@ -322,13 +322,11 @@ absl::StatusOr<DirectAlignment> AlignHomography(const cv::Mat& picture, int mode
         damped.diagonal() *= 1 + damping;
         const Params step = damped.ldlt().solve(-gradient);
         next = p + step;
-        if (step.allFinite()) next_res = Evaluate(level, next, &next_jacobian);
-        if (step.allFinite() && Cost(next_res, c) < cost) {
-          stepped = true;
-          damping = std::max(1e-7, damping / 10);
-        } else {
-          damping *= 10;
+        if (step.allFinite()) {
+          next_res = Evaluate(level, next, &next_jacobian);
+          stepped = Cost(next_res, c) < cost;
         }
+        damping = stepped ? std::max(1e-7, damping / 10) : damping * 10;
       }
       if (!stepped) break;
       const auto before = corners(p), after = corners(next);
