@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <mutex>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -36,42 +37,62 @@ TrackState TrackSession::Untracked() const {
   return state_ == TrackState::kInitializing ? TrackState::kInitializing : TrackState::kLost;
 }
 
-absl::StatusOr<TrackStep> TrackSession::TrackDetected(const cv::Mat& gray,
-                                                      const std::optional<SE3>& found,
-                                                      const StopRequested& stop) {
-  TrackStep step;
-  step.state = Untracked();
-  step.detected = true;
-  if (!found.has_value()) return step;
-  trial_.Reset();
-  absl::StatusOr<EdgeTrackResult> tracked = trial_.Track(gray, *found, stop);
+absl::StatusOr<std::optional<TrackStep>> TrackSession::TryOnTrial(const cv::Mat& gray,
+                                                                  const SE3& from,
+                                                                  int frames_dropped,
+                                                                  const StopRequested& stop) {
+  absl::StatusOr<EdgeTrackResult> tracked =
+      trial_.Track(gray, from, stop, ExtraLevels(frames_dropped));
   if (!tracked.ok()) return tracked.status();
-  if (tracked->lost) return step;
-  step = Tracked(*tracked);
+  if (tracked->lost) return std::nullopt;
+  TrackStep step = Tracked(*tracked);
   step.detected = true;
   return step;
 }
 
-absl::StatusOr<TrackStep> TrackSession::CatchUp(const std::optional<SE3>& found,
-                                                const cv::Mat& gray, int gray_dropped,
-                                                const StopRequested& stop) {
-  absl::StatusOr<TrackStep> step = TrackDetected(background_frame_, found, stop);
-  for (size_t i = 0; i <= since_background_.size(); ++i) {
-    if (!step.ok() || step->state != TrackState::kTracking) break;
-    const bool kept = i < since_background_.size();
-    const cv::Mat& frame = kept ? since_background_[i].gray : gray;
-    const int dropped = kept ? since_background_[i].frames_dropped : gray_dropped;
-    absl::StatusOr<EdgeTrackResult> tracked =
-        trial_.Track(frame, step->pose, stop, ExtraLevels(dropped));
-    if (!tracked.ok()) return tracked.status();
-    if (tracked->lost) {
-      step->state = Untracked();
-    } else {
-      step = Tracked(*tracked);
-    }
-    step->detected = true;
+TrackStep TrackSession::Detected(std::optional<TrackStep> tracked) const {
+  if (tracked.has_value()) return *std::move(tracked);
+  TrackStep none;
+  none.state = Untracked();
+  none.detected = true;
+  return none;
+}
+
+absl::StatusOr<TrackStep> TrackSession::TrackDetected(const cv::Mat& gray,
+                                                      const std::optional<SE3>& found,
+                                                      const StopRequested& stop) {
+  if (!found.has_value()) return Detected(std::nullopt);
+  trial_.Reset();
+  absl::StatusOr<std::optional<TrackStep>> tracked = TryOnTrial(gray, *found, 0, stop);
+  if (!tracked.ok()) return tracked.status();
+  return Detected(*std::move(tracked));
+}
+
+absl::StatusOr<std::optional<TrackStep>> TrackSession::DetectBeside(const cv::Mat& frame) {
+  const StopRequested stop = [this] { return cancel_background_.load(); };
+  absl::StatusOr<std::optional<SE3>> found = detector_(frame, stop);
+  absl::StatusOr<std::optional<TrackStep>> step = std::nullopt;
+  if (!found.ok()) {
+    step = found.status();
+  } else if (found->has_value()) {
+    trial_.Reset();
+    step = TryOnTrial(frame, **found, 0, stop);
   }
-  return step;
+  // The frames kept since are tracked as they come, until none waits: the frame the session
+  // takes the detection on then pays for one tracker step only.
+  while (true) {
+    KeptFrame next;
+    {
+      std::lock_guard<std::mutex> lock(background_mu_);
+      if (!step.ok() || !step->has_value() || pending_.empty()) {
+        background_finished_ = true;
+        return step;
+      }
+      next = std::move(pending_.front());
+      pending_.pop_front();
+    }
+    step = TryOnTrial(next.gray, (*step)->pose, next.frames_dropped, stop);
+  }
 }
 
 void TrackSession::TakeDetection(TrackStep detected, TrackStep& step) {
@@ -160,29 +181,32 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
   absl::StatusOr<TrackStep> step =
       pose_.has_value() ? TrackFromLastPose(gray, frames_dropped, stop) : Reacquire(gray, stop);
   if (!step.ok()) return step;
-  const bool ended = background_.valid() &&
-                     background_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
   // Counts saturate: a stream can drop frames for ever while a detection runs on a busy core.
   constexpr int kMaxCounted = 1 << 30;
   const int not_kept =
       static_cast<int>(std::min<int64_t>(int64_t{not_kept_} + frames_dropped, kMaxCounted));
-  if (background_.valid() && !ended) {
-    if (since_background_.size() < static_cast<size_t>(std::max(0, options_.catch_up_frames))) {
-      since_background_.push_back({gray.clone(), not_kept});
+  bool ended = false;
+  if (background_.valid()) {
+    std::lock_guard<std::mutex> lock(background_mu_);
+    ended = background_finished_;
+    if (!ended && pending_.size() < static_cast<size_t>(std::max(0, options_.catch_up_frames))) {
+      pending_.push_back({gray.clone(), not_kept});
       not_kept_ = 0;
-    } else {
+    } else if (!ended) {
       not_kept_ = std::min(not_kept + 1, kMaxCounted);
     }
   }
   if (ended) {
-    absl::StatusOr<std::optional<SE3>> found = background_.get();
-    absl::StatusOr<TrackStep> detected =
-        found.ok() ? CatchUp(*found, gray, not_kept, stop) : found.status();
-    background_frame_.release();
-    since_background_.clear();
+    absl::StatusOr<std::optional<TrackStep>> detected = background_.get();
+    pending_.clear();  // frames after a detection that lost the object on the way
     not_kept_ = 0;
     if (!detected.ok()) return detected.status();
-    TakeDetection(*std::move(detected), *step);
+    if (detected->has_value()) {
+      const SE3 from = (*detected)->pose;
+      detected = TryOnTrial(gray, from, not_kept, stop);
+      if (!detected.ok()) return detected.status();
+    }
+    TakeDetection(Detected(*std::move(detected)), *step);
   }
   const bool tracking = step->state == TrackState::kTracking;
   const bool periodic = options_.redetect_period_frames > 0 &&
@@ -190,10 +214,9 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
   if (!background_.valid() && (!tracking || confirmations_left_ > 0 || periodic)) {
     if (tracking && confirmations_left_ > 0) --confirmations_left_;
     frames_since_detection_ = 0;
-    background_frame_ = gray.clone();
-    background_ = std::async(std::launch::async, [this, frame = background_frame_] {
-      return detector_(frame, [this] { return cancel_background_.load(); });
-    });
+    background_finished_ = false;  // no detection runs: the launch below orders it before any
+    background_ = std::async(std::launch::async,
+                             [this, frame = gray.clone()] { return DetectBeside(frame); });
   }
   return step;
 }

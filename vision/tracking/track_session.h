@@ -4,8 +4,10 @@
 #define RECOGNITION_VISION_TRACKING_TRACK_SESSION_H_
 
 #include <atomic>
+#include <deque>
 #include <functional>
 #include <future>
+#include <mutex>
 #include <optional>
 #include <vector>
 
@@ -54,16 +56,17 @@ struct TrackSessionOptions {
   int extra_levels_after_drop = 1;
   // Run the detector beside the tracking, on a copy of the frame it starts on, instead of inside
   // Step. Step then never waits for it: while it runs, frames are answered at the tracker's speed
-  // (tracked from the last pose, or not tracked), and its pose is taken on the first Step after
-  // it ends, carried by the tracker from the detection's frame through the frames since to that
-  // Step's frame (the object moved meanwhile, or left). A live camera's choice: a detection costs
-  // tens of frames of the tracker's time. Off, each frame waits for its own detection, as a
-  // recorded sequence needs (every frame answered for itself; deterministic).
+  // (tracked from the last pose, or not tracked), and its pose is carried by the tracker, on the
+  // detection's thread, from its frame through the frames since as they come (the object moved
+  // meanwhile, or left); the first Step after that takes it, one tracker step from its own frame.
+  // A live camera's choice: a detection costs tens of frames of the tracker's time. Off, each
+  // frame waits for its own detection, as a recorded sequence needs (every frame answered for
+  // itself; deterministic).
   bool background_detection = false;
-  // background_detection: at most this many frames kept while a detection runs to carry its pose
-  // (copies of the stream's frames; later ones are not kept, and the pose jumps from the last one
-  // kept to the frame the detection ends on). 16 frames is 67 ms at 240 fps and 0.5 s at 30, longer
-  // than a detection takes, and 16 tracker steps are about 5 ms.
+  // background_detection: at most this many frames kept waiting for the detection to carry its
+  // pose through (copies of the stream's frames; later ones are not kept, and the pose jumps from
+  // the last one kept to the next). 16 frames is 67 ms at 240 fps and 0.5 s at 30, longer than a
+  // detection takes; once it ends, the frames are tracked faster than they come.
   int catch_up_frames = 16;
 };
 
@@ -123,11 +126,17 @@ class TrackSession {
   // counts as none);
   absl::StatusOr<TrackStep> TrackDetected(const cv::Mat& gray, const std::optional<SE3>& found,
                                           const StopRequested& stop);
-  // tracks the background detection's answer `found` on its own frame, then through the frames
-  // kept since and `gray`, `gray_dropped` frames after the last of them (lost on the way, it
-  // counts as none).
-  absl::StatusOr<TrackStep> CatchUp(const std::optional<SE3>& found, const cv::Mat& gray,
-                                    int gray_dropped, const StopRequested& stop);
+  // (background_detection, on the detection's own thread) detects in `frame`, tracks from the
+  // detected pose, then through the frames kept since (pending_) as they come, until none waits:
+  // the last of them tracked, or nullopt when nothing was found or it was lost on the way.
+  absl::StatusOr<std::optional<TrackStep>> DetectBeside(const cv::Mat& frame);
+  // Tracks `gray` on trial_ from `from`, `frames_dropped` after the frame `from` was found on: its
+  // step (detected), or nullopt when lost.
+  absl::StatusOr<std::optional<TrackStep>> TryOnTrial(const cv::Mat& gray, const SE3& from,
+                                                      int frames_dropped,
+                                                      const StopRequested& stop);
+  // A tried detection's step: `tracked`, or a step that is not tracked and notes the detection.
+  TrackStep Detected(std::optional<TrackStep> tracked) const;
   // The one rule for a tried detection `detected` (its step, from one of the three above): it
   // replaces `step` when it tracks and `step` does not (and its fit is within
   // max_acquisition_residual_px), or when it matches more of the model; its tracker then becomes
@@ -151,16 +160,18 @@ class TrackSession {
   SE3 velocity_;                 // pose_ = velocity_ * previous pose
   int frames_since_detection_ = 0;
   int confirmations_left_ = 0;   // frames on which the detector runs again (confirm_frames)
-  // background_detection: the detection running, if valid, its frame, the frames since (at most
-  // catch_up_frames, each with the frames not kept before it: dropped before the session, or
-  // beyond catch_up_frames), the frames not kept since the last kept one, and its cancellation.
+  // background_detection: the detection running, if valid (it owns trial_ until it ends); the
+  // frames since, waiting for it to track them (at most catch_up_frames, each with the frames not
+  // kept before it: dropped before the session, or beyond catch_up_frames); whether it has ended
+  // (then it takes no more frames); the frames not kept since the last kept one; its cancellation.
   struct KeptFrame {
     cv::Mat gray;
     int frames_dropped = 0;
   };
-  std::future<absl::StatusOr<std::optional<SE3>>> background_;
-  cv::Mat background_frame_;
-  std::vector<KeptFrame> since_background_;
+  std::future<absl::StatusOr<std::optional<TrackStep>>> background_;
+  std::mutex background_mu_;
+  std::deque<KeptFrame> pending_;     // guarded by background_mu_
+  bool background_finished_ = false;  // guarded by background_mu_
   int not_kept_ = 0;
   std::atomic<bool> cancel_background_{false};
 };
