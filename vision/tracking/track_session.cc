@@ -79,12 +79,15 @@ absl::StatusOr<std::optional<TrackStep>> TrackSession::DetectBeside(const cv::Ma
     step = TryOnTrial(frame, **found, 0, stop);
   }
   // The frames kept since are tracked as they come, until none waits: the frame the session
-  // takes the detection on then pays for one tracker step only.
-  while (true) {
+  // takes the detection on then pays for one tracker step only. Frames that come faster than
+  // they are tracked here (a flood on a busy core) would keep this going for ever: after
+  // catch_up_frames of them, the ones still waiting are left to that frame.
+  for (int tracked = 0;; ++tracked) {
     KeptFrame next;
     {
       std::lock_guard<std::mutex> lock(background_mu_);
-      if (!step.ok() || !step->has_value() || pending_.empty()) {
+      if (!step.ok() || !step->has_value() || pending_.empty() ||
+          tracked >= options_.catch_up_frames) {
         background_finished_ = true;
         return step;
       }
@@ -198,14 +201,16 @@ absl::StatusOr<TrackStep> TrackSession::StepBesideDetection(const cv::Mat& gray,
   }
   if (ended) {
     absl::StatusOr<std::optional<TrackStep>> detected = background_.get();
-    pending_.clear();  // frames after a detection that lost the object on the way
+    std::deque<KeptFrame> waiting;
+    waiting.swap(pending_);  // the detection has ended: nothing else reads them
+    waiting.push_back({gray, not_kept});
     not_kept_ = 0;
-    if (!detected.ok()) return detected.status();
-    if (detected->has_value()) {
+    for (KeptFrame& frame : waiting) {
+      if (!detected.ok() || !detected->has_value()) break;
       const SE3 from = (*detected)->pose;
-      detected = TryOnTrial(gray, from, not_kept, stop);
-      if (!detected.ok()) return detected.status();
+      detected = TryOnTrial(frame.gray, from, frame.frames_dropped, stop);
     }
+    if (!detected.ok()) return detected.status();
     TakeDetection(Detected(*std::move(detected)), *step);
   }
   const bool tracking = step->state == TrackState::kTracking;

@@ -65,8 +65,9 @@ struct TrackSessionOptions {
   bool background_detection = false;
   // background_detection: at most this many frames kept waiting for the detection to carry its
   // pose through (copies of the stream's frames; later ones are not kept, and the pose jumps from
-  // the last one kept to the next). 16 frames is 67 ms at 240 fps and 0.5 s at 30, longer than a
-  // detection takes; once it ends, the frames are tracked faster than they come.
+  // the last one kept to the next), and at most this many tracked on its thread once it ends (the
+  // frame that takes it tracks any still waiting). 16 frames is 67 ms at 240 fps and 0.5 s at 30,
+  // longer than a detection takes; a tracker step takes a tenth of a 240 fps frame's time.
   int catch_up_frames = 16;
 };
 
@@ -127,8 +128,9 @@ class TrackSession {
   absl::StatusOr<TrackStep> TrackDetected(const cv::Mat& gray, const std::optional<SE3>& found,
                                           const StopRequested& stop);
   // (background_detection, on the detection's own thread) detects in `frame`, tracks from the
-  // detected pose, then through the frames kept since (pending_) as they come, until none waits:
-  // the last of them tracked, or nullopt when nothing was found or it was lost on the way.
+  // detected pose, then through the frames kept since (pending_) as they come, until none waits
+  // or catch_up_frames of them are tracked: the last of them tracked, or nullopt when nothing
+  // was found or it was lost on the way.
   absl::StatusOr<std::optional<TrackStep>> DetectBeside(const cv::Mat& frame);
   // Tracks `gray` on trial_ from `from`, `frames_dropped` after the frame `from` was found on: its
   // step (detected), or nullopt when lost.
