@@ -476,13 +476,14 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     json.NumberField("paced_fps", kPacedFps)
         .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
         .IntField("flood_answers", stream->flood_answers)
+        .IntField("flood_tracked", stream->flood_tracked)
         .NumberField("rss_growth_first_flood_mb", stream->rss_growth_first_flood_mb)
         .IntField("tracked_fraction_pct", stream->tracked_fraction_pct)
         .NumberField("rss_growth_mb", stream->rss_growth_mb);
     latency("server_", "_flood", stream->flood_server_latency);
-    json.IntField("flood_background_answers", stream->flood_background_answers)
-        .IntField("flood_background_tracked", stream->flood_background_tracked);
-    latency("server_", "_flood_background", stream->flood_background_server_latency);
+    json.IntField("flood_in_frame_answers", stream->flood_in_frame_answers)
+        .IntField("flood_in_frame_tracked", stream->flood_in_frame_tracked);
+    latency("server_", "_flood_in_frame", stream->flood_in_frame_server_latency);
     for (const bool background : {false, true}) {
       const LossFigures& f = background ? stream->losses_background : stream->losses_inline;
       json.BeginObject(background ? "losses_background_detection" : "losses_inline_detection");
@@ -559,7 +560,7 @@ struct StreamPlan {
   std::chrono::microseconds delay{};  // of the first frame after the call
   // When set, it replaces kLossFrames of every kLossPeriod frames (LossFigures).
   const cv::Mat* occluder = nullptr;
-  bool background_detection = false;
+  recognition::v1::DetectionMode detection = recognition::v1::DETECTION_MODE_UNSPECIFIED;
 };
 
 bool Hidden(const StreamPlan& plan, int k) {
@@ -595,7 +596,7 @@ StreamRun RunOneStream(recognition::v1::Recognition::Stub& stub, const Sequence&
         intrinsics.set_cx(s.camera->cx());
         intrinsics.set_cy(s.camera->cy());
         PoseProto(s.gt[0], *request.mutable_initial_pose());
-        request.set_background_detection(plan.background_detection);
+        request.set_detection(plan.detection);
       }
       // Forwards then backwards: 0 1 .. n-1 n-2 .. 1 0 1 ..
       const int period = std::max(1, 2 * n - 2);
@@ -778,14 +779,15 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
   const StreamRun longer = RunOneStream(*stub, *s, id, {.frames = 2 * frames_per_stream});
   figures.dropped_frames = flood.dropped + longer.dropped;
   figures.flood_answers = flood.answers + longer.answers;
+  figures.flood_tracked = flood.tracked + longer.tracked;
   figures.rss_growth_mb = ResidentMb() - rss_after_first;
   figures.rss_growth_first_flood_mb = rss_after_first - rss_before;
   figures.flood_server_latency = Percentiles(flood.server_latencies_ms);
-  const StreamRun flood_background = RunOneStream(
-      *stub, *s, id, {.frames = frames_per_stream, .background_detection = true});
-  figures.flood_background_answers = flood_background.answers;
-  figures.flood_background_tracked = flood_background.tracked;
-  figures.flood_background_server_latency = Percentiles(flood_background.server_latencies_ms);
+  const StreamRun flood_in_frame = RunOneStream(
+      *stub, *s, id, {.frames = frames_per_stream, .detection = rv1::DETECTION_MODE_IN_FRAME});
+  figures.flood_in_frame_answers = flood_in_frame.answers;
+  figures.flood_in_frame_tracked = flood_in_frame.tracked;
+  figures.flood_in_frame_server_latency = Percentiles(flood_in_frame.server_latencies_ms);
   // Losses: a busy texture (seeded noise, lightly blurred: something close to the lens) fills the
   // frame now and then, so each detection while it is there costs a full search.
   cv::Mat occluder(s->frames.front().size(), CV_8UC1);
@@ -796,7 +798,8 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
     const StreamPlan plan{.frames = frames_per_stream,
                           .fps = kPacedFps,
                           .occluder = &occluder,
-                          .background_detection = background};
+                          .detection = background ? rv1::DETECTION_MODE_BESIDE_TRACKING
+                                                  : rv1::DETECTION_MODE_IN_FRAME};
     (background ? figures.losses_background : figures.losses_inline) =
         Losses(plan, RunOneStream(*stub, *s, id, plan));
   }
@@ -806,7 +809,8 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       "staggered: p50 %.2f ms, p99 %.2f ms)\n"
       "server side: 1 stream p50 %.2f ms, p99 %.2f ms; 4 streams p50 %.2f ms, p99 %.2f ms; "
       "staggered p50 %.2f ms, p99 %.2f ms\n"
-      "flooded: %d answers, %u frames dropped (first flood: server p50 %.2f ms, p99 %.2f ms); "
+      "flooded: %d answers (%d tracking), %u frames dropped (first flood: server p50 %.2f ms, "
+      "p99 %.2f ms); "
       "resident memory %+.1f MB over the first flood, "
       "%+.1f MB over the second (twice as long)\n",
       kPacedFps, figures.fps_one_stream, figures.latency.p50, figures.latency.p99,
@@ -815,13 +819,14 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
       figures.latency_4_staggered.p99, figures.server_latency.p50, figures.server_latency.p99,
       figures.server_latency_4.p50, figures.server_latency_4.p99,
       figures.server_latency_4_staggered.p50, figures.server_latency_4_staggered.p99,
-      figures.flood_answers, figures.dropped_frames, figures.flood_server_latency.p50,
+      figures.flood_answers, figures.flood_tracked, figures.dropped_frames,
+      figures.flood_server_latency.p50,
       figures.flood_server_latency.p99, figures.rss_growth_first_flood_mb, figures.rss_growth_mb);
   progress << absl::StrFormat(
-      "flooded with background detection: %d answers, %d tracking, server p50 %.2f ms, p99 %.2f "
-      "ms\n",
-      figures.flood_background_answers, figures.flood_background_tracked,
-      figures.flood_background_server_latency.p50, figures.flood_background_server_latency.p99);
+      "flooded, detections in the frame's turn: %d answers, %d tracking, server p50 %.2f ms, "
+      "p99 %.2f ms\n",
+      figures.flood_in_frame_answers, figures.flood_in_frame_tracked,
+      figures.flood_in_frame_server_latency.p50, figures.flood_in_frame_server_latency.p99);
   for (const bool background : {false, true}) {
     const LossFigures& f = background ? figures.losses_background : figures.losses_inline;
     progress << absl::StrFormat(

@@ -109,19 +109,20 @@ struct StreamFigures {
   // answer): the tracking and the admission gate, without the transport and the client.
   LatencyMs server_latency, server_latency_4, server_latency_4_staggered;
   int tracked_fraction_pct = 0;  // answers in state TRACKING, one paced stream
-  // Flooded: answers, server-side drops, and resident memory growth over a first flood and over
-  // a second twice as long (flat memory: the second grows no more than the first).
-  int flood_answers = 0;
+  // Flooded: answers (and how many of them TRACKING), server-side drops, and resident memory
+  // growth over a first flood and over a second twice as long (flat memory: the second grows no
+  // more than the first).
+  int flood_answers = 0, flood_tracked = 0;
   uint64_t dropped_frames = 0;
   double rss_growth_first_flood_mb = 0;
   double rss_growth_mb = 0;
-  // The first flood's server-side latency, and the same flood with background_detection: its
-  // answers, how many of them TRACKING, and their server-side latency.
+  // The first flood's server-side latency, and the same flood with each detection in its frame's
+  // turn (TrackRequest.detection IN_FRAME): its answers, how many of them TRACKING, and their
+  // server-side latency.
   LatencyMs flood_server_latency;
-  int flood_background_answers = 0, flood_background_tracked = 0;
-  LatencyMs flood_background_server_latency;
-  // Losses, each detection in its frame's turn (the default) and beside the tracking
-  // (TrackRequest.background_detection).
+  int flood_in_frame_answers = 0, flood_in_frame_tracked = 0;
+  LatencyMs flood_in_frame_server_latency;
+  // Losses, each detection in its frame's turn and beside the tracking (the default).
   LossFigures losses_inline, losses_background;
 };
 

@@ -584,6 +584,8 @@ int Track(const Session& session, const std::vector<std::string>& argv) {
     first.set_mode(rv1::TRACK_MODE_CONTOUR);
   } else {
     first.set_object_id(*id);
+    // A recording, sent frame by frame: each frame is answered for itself, detections included.
+    first.set_detection(rv1::DETECTION_MODE_IN_FRAME);
     if (std::optional<std::string> version = args->Last("version")) {
       uint32_t n = 0;
       if (!absl::SimpleAtoi(*version, &n) || n == 0) {

@@ -63,10 +63,11 @@ class ContourFrameTracker final : public FrameTracker {
 absl::StatusOr<std::unique_ptr<FrameTracker>> StartContourTracking(const rv1::TrackRequest& first,
                                                                    int64_t max_image_pixels) {
   if (!first.object_id().empty() || first.version() != 0 || first.has_initial_pose() ||
-      first.redetect_period_frames() != 0 || first.background_detection()) {
+      first.redetect_period_frames() != 0 ||
+      first.detection() != rv1::DETECTION_MODE_UNSPECIFIED) {
     return absl::InvalidArgumentError(
         "mode CONTOUR follows whatever moves: object_id, version, initial_pose, "
-        "redetect_period_frames and background_detection belong to mode OBJECT");
+        "redetect_period_frames and detection belong to mode OBJECT");
   }
   return std::make_unique<ContourFrameTracker>(max_image_pixels);
 }

@@ -162,7 +162,11 @@ absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
   }
   vision::TrackSessionOptions options;
   options.redetect_period_frames = static_cast<int>(first.redetect_period_frames());
-  options.background_detection = first.background_detection();
+  if (!rv1::DetectionMode_IsValid(first.detection())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("detection: no mode ", static_cast<int>(first.detection())));
+  }
+  options.background_detection = first.detection() != rv1::DETECTION_MODE_IN_FRAME;
   return std::make_unique<PlanarFrameTracker>(std::move(catalogue), *std::move(object_frame),
                                               std::move(**cad), first.intrinsics(), initial,
                                               options, max_image_pixels, std::move(admit));

@@ -23,8 +23,9 @@ absl::StatusOr<std::optional<vision::CadModel>> StoredCadModel(const vision::Pla
 
 // A tracker of the catalogue's single entry (a planar model with a CAD model and its 4 CAD
 // correspondences) for the stream `first` opens. INVALID_ARGUMENT for missing or bad intrinsics or
-// initial pose; FAILED_PRECONDITION when the model has no (readable) CAD model. Background
-// detections (first.background_detection) pass `admit`; one it turns away counts as none.
+// initial pose or detection mode; FAILED_PRECONDITION when the model has no (readable) CAD model.
+// Detections beside the tracking (first.detection, the default) pass `admit`; one it turns away
+// counts as none.
 absl::StatusOr<std::unique_ptr<FrameTracker>> MakePlanarFrameTracker(
     std::shared_ptr<const vision::PlanarCatalogue> catalogue,
     const recognition::v1::TrackRequest& first, int64_t max_image_pixels, AdmitStreamWork admit);

@@ -116,6 +116,11 @@ TEST_F(TrackStreamTest, FirstMessageIsChecked) {
   first.mutable_initial_pose()->add_translation(0.5);
   EXPECT_EQ(OpenAndClose(first).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   first.clear_initial_pose();
+  first.set_detection(static_cast<rv1::DetectionMode>(7));
+  status = OpenAndClose(first);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(status.error_message().find("detection"), std::string::npos) << status.error_message();
+  first.set_detection(rv1::DETECTION_MODE_UNSPECIFIED);
   first.set_version(9);
   EXPECT_EQ(OpenAndClose(first).error_code(), grpc::StatusCode::NOT_FOUND);
   // A good first message and no frame: the stream ends cleanly on half-close.
@@ -139,6 +144,7 @@ TEST_F(TrackStreamTest, EachFrameGetsItsAnswerAndBadFramesDoNotTearTheStream) {
   rv1::TrackRequest first = FrameMessage(1, EncodePng(testing_server::NoiseImage(320, 240, 1)));
   first.set_object_id(LearnTrackable());
   *first.mutable_intrinsics() = Camera700(160, 120);
+  first.set_detection(rv1::DETECTION_MODE_IN_FRAME);  // each frame waits for its detection
   first.mutable_capture_time()->set_seconds(1700000000);
   first.mutable_capture_time()->set_nanos(5000);
 
@@ -186,10 +192,11 @@ TEST_F(TrackStreamTest, TheLatestFrameWinsAndDropsAreCounted) {
   rv1::TrackRequest first;
   first.set_object_id(LearnTrackable());
   *first.mutable_intrinsics() = Camera700(320, 240);
+  first.set_detection(rv1::DETECTION_MODE_IN_FRAME);
   grpc::ClientContext context;
   auto stream = stub_->TrackStream(&context);
   ASSERT_TRUE(stream->Write(first));
-  // Far faster than frames of busy noise can be searched for the object.
+  // Far faster than frames of busy noise can be searched for the object in each frame's turn.
   constexpr int kFrames = 30;
   const std::string png = EncodePng(testing_server::NoiseImage(640, 480, 9));
   for (int i = 1; i <= kFrames; ++i) ASSERT_TRUE(stream->Write(FrameMessage(i, png)));
@@ -324,21 +331,20 @@ TEST_F(TrackStreamTest, ContourModeTakesNoObject) {
   EXPECT_NE(status.error_message().find("mode CONTOUR"), std::string::npos)
       << status.error_message();
   first.clear_object_id();
-  first.set_background_detection(true);
+  first.set_detection(rv1::DETECTION_MODE_BESIDE_TRACKING);
   status = OpenAndClose(first);
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(status.error_message().find("background_detection"), std::string::npos)
+  EXPECT_NE(status.error_message().find("detection"), std::string::npos)
       << status.error_message();
 }
 
-// With background_detection the first frame is answered before its detection ends, and a later
-// frame carries the detection's outcome (on noise: nothing found). Half-closing while a detection
-// runs ends the stream cleanly.
-TEST_F(TrackStreamTest, BackgroundDetectionAnswersFramesWhileItRuns) {
+// By default detections run beside the tracking: the first frame is answered before its detection
+// ends, and a later frame carries the detection's outcome (on noise: nothing found). Half-closing
+// while a detection runs ends the stream cleanly.
+TEST_F(TrackStreamTest, DetectionsRunBesideTheTrackingByDefault) {
   rv1::TrackRequest first;
   first.set_object_id(LearnTrackable());
   *first.mutable_intrinsics() = Camera700(320, 240);
-  first.set_background_detection(true);
   grpc::ClientContext context;
   auto stream = stub_->TrackStream(&context);
   ASSERT_TRUE(stream->Write(first));
