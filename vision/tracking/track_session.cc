@@ -1,8 +1,8 @@
 #include "vision/tracking/track_session.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdint>
+#include <deque>
 #include <mutex>
 #include <utility>
 
