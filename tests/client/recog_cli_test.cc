@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
@@ -17,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "bench/views_scenes.h"
 #include "tests/server/test_server.h"
 #include "tests/test_data.h"
@@ -394,6 +396,41 @@ TEST_F(RecogCliTest, TrackSkipsAPictureThatDoesNotDecode) {
   EXPECT_EQ(run.out.find("frame 2 "), std::string::npos) << run.out;
   EXPECT_NE(run.out.find("frame 3 "), std::string::npos) << run.out;
   EXPECT_NE(run.out.find("2 frames, 0 tracked, 1 skipped"), std::string::npos) << run.out;
+}
+
+// A recording is sent frame by frame, each detection in its frame's turn: every answer carries
+// its own frame's detection. Beside the tracking (the server's default), the first would not.
+TEST_F(RecogCliTest, TrackAnswersEachFrameOfARecordingWithItsOwnDetection) {
+  const std::string cao = WriteFile("teabox.cao", testing_server::kTeaboxCao);
+  const std::string face = WriteFile(
+      "face.png", testing_server::EncodePng(testing_server::TexturedImage(330, 160, 5)));
+  // The picture's corners are CAD points 0, 3, 2 and 1 (testing_server::AddTeaboxFace).
+  const Outcome learned = Recog(Server() + " --json learn --name teabox --width-m 0.165 --cad " +
+                                cao + " --face 0,3,2,1 " + face);
+  ASSERT_EQ(learned.exit_code, 0) << learned.err;
+  const std::string id =
+      ParseJson(learned.out).fields().at("object").struct_value().fields().at("id").string_value();
+  const std::string k = WriteFile(
+      "camera.yml",
+      "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+      "  data: [700, 0, 160, 0, 700, 120, 0, 0, 1]\n");
+  std::filesystem::create_directories(dir_ / "frames");
+  for (int i = 1; i <= 2; ++i) {
+    WriteFile(absl::StrCat("frames/", i, ".png"),
+              testing_server::EncodePng(testing_server::NoiseImage(320, 240, i)));
+  }
+  const Outcome run = Recog(Server() + " --json track --object-id " + id + " --intrinsics " + k +
+                            " " + (dir_ / "frames").string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::vector<std::string> lines = absl::StrSplit(run.out, '\n', absl::SkipEmpty());
+  ASSERT_EQ(lines.size(), 2u) << run.out;
+  for (const std::string& line : lines) {
+    const Struct answer = ParseJson(line);
+    ASSERT_TRUE(Has(answer, "state")) << line;
+    EXPECT_EQ(answer.fields().at("state").string_value(), "TRACK_STATE_INITIALIZING") << line;
+    ASSERT_TRUE(Has(answer, "detected")) << line;
+    EXPECT_TRUE(answer.fields().at("detected").bool_value()) << line;
+  }
 }
 
 // Denzler et al.'s statistical models through the CLI: learned from a folder of posed pictures,
