@@ -84,7 +84,7 @@ add_executable(recog-bench recog_bench_main.cc)
 target_compile_definitions(recog-bench PRIVATE
   RECOG_SURFACE_MATCHING_DATA_DIR="${RECOG_OPENCV_DOC_DATA_DIR}/../surface_matching/data")
 target_link_libraries(recog-bench PRIVATE recog_bench_planar recog_bench_ppf recog_bench_track
-  recog_bench_handeye recog_bench_snake recog_bench_em opencv_core)
+  recog_bench_handeye recog_bench_snake recog_bench_em recognition_service opencv_core)
 
 add_executable(recog-microbench planar_microbench.cc)
 target_link_libraries(recog-microbench PRIVATE

@@ -10,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include <malloc.h>
 #include <unistd.h>
 
 #include <benchmark/benchmark.h>
@@ -19,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "client/recognition_client.h"
+#include "server/heap.h"
 #include "server/server.h"
 #include "store/sqlite_model_store.h"
 #include "vision/io/image_io.h"
@@ -166,9 +166,7 @@ BENCHMARK(BM_RecognizeRawGray)->Unit(benchmark::kMillisecond)->MinTime(3);
 }  // namespace
 
 int main(int argc, char** argv) {
-  // The server's own settings (server/main.cc), for both sides alike.
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  server::ConfigureHeapForServing();  // the server's own, for both sides alike
   cv::setNumThreads(1);  // as recog-bench: one thread for the algorithm on both sides
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

@@ -1,5 +1,4 @@
 // recog-bench: evaluation suites of the recognition service. `recog-bench planar --help` for usage.
-#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -21,6 +20,7 @@
 #include "bench/repeatability.h"
 #include "bench/snake_runner.h"
 #include "bench/track_runner.h"
+#include "server/heap.h"
 
 namespace {
 
@@ -467,11 +467,10 @@ int RunEm(const std::vector<std::string_view>& args, const std::string& command)
 }
 
 int main(int argc, char** argv) {
-  // The server's heap settings (server/main.cc). Without them, whichever pipeline touches a new
-  // image size first pays the page faults of fresh buffers and the ones after it reuse its freed
-  // heap, which made the order of the pipelines show in their times.
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  // The server's heap settings. Without them, whichever pipeline touches a new image size first
+  // pays the page faults of fresh buffers and the ones after it reuse its freed heap, which made
+  // the order of the pipelines show in their times.
+  server::ConfigureHeapForServing();
   std::vector<std::string_view> args(argv + 1, argv + argc);
   std::string command = "recog-bench";
   for (std::string_view a : args) command.append(" ").append(a);

@@ -4,6 +4,7 @@ add_library(recognition_service STATIC
   camera_input.cc
   contour_tracker.cc
   grpc_status.cc
+  heap.cc
   hand_eye_calibration.cc
   image_input.cc
   model_cache.cc

@@ -1,5 +1,4 @@
 // recognition-server: serves recognition.v1.Recognition over one SQLite model store.
-#include <malloc.h>
 #include <pthread.h>
 #include <signal.h>
 
@@ -15,6 +14,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "server/heap.h"
 #include "server/server.h"
 #include "store/sqlite_model_store.h"
 
@@ -59,11 +59,7 @@ int Fail(const char* what, const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Keep freed image buffers in the heap. By default glibc hands every buffer above 128 KiB back to
-  // the kernel, and faulting its pages in again on the next request cost more than the scale space
-  // itself (measured on a 512x384 scene: 20 ms with the default, 3 ms with these settings).
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  server::ConfigureHeapForServing();
   absl::SetProgramUsageMessage("Serves recognition.v1.Recognition. Flags accept --a-b and --a_b.");
   UnderscoreFlagNames(argc, argv);
   const std::vector<char*> rest = absl::ParseCommandLine(argc, argv);

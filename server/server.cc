@@ -1,10 +1,5 @@
 #include "server/server.h"
 
-#include <malloc.h>
-
-#include <algorithm>
-#include <cstdlib>
-#include <thread>
 #include <utility>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
@@ -20,21 +15,10 @@ namespace server {
 namespace {
 // Threads beyond the heavy calls' for light calls (list, get, delete, health, reflection).
 constexpr int kLightThreads = 4;
-
-// glibc gives threads that allocate at the same time arenas of their own, up to 8 a core, and
-// each arena keeps what was freed in it. Detections beside the tracking, each on a thread of its
-// own, grew a flooded server by 172 MB over 22,000 frames; with one arena a core, by 4 MB
-// (docs/results.md, TrackStream). MALLOC_ARENA_MAX, when set, is the operator's choice.
-void LimitMallocArenas() {
-  if (std::getenv("MALLOC_ARENA_MAX") != nullptr) return;
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  (void)mallopt(M_ARENA_MAX, cores);
-}
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<RecognitionServer>> RecognitionServer::Start(
     const ServerOptions& options) {
-  LimitMallocArenas();
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   auto service = std::make_unique<RecognitionService>(options.service);

@@ -29,8 +29,7 @@ struct ServerOptions {
 class RecognitionServer {
  public:
   // Listens on options.address. Health reports NOT_SERVING and catalogue calls answer UNAVAILABLE
-  // until AttachStore. UNAVAILABLE if the address cannot be bound. For the whole process, it caps
-  // glibc's malloc arenas at one a core unless MALLOC_ARENA_MAX is set (server.cc says why).
+  // until AttachStore. UNAVAILABLE if the address cannot be bound.
   static absl::StatusOr<std::unique_ptr<RecognitionServer>> Start(const ServerOptions& options);
 
   // Shuts down at once if Shutdown was not called.

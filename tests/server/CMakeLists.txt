@@ -6,7 +6,7 @@ target_link_libraries(recognition_test_server
   PRIVATE opencv_imgproc opencv_imgcodecs absl::strings)
 
 recog_add_test(server_admission_gate_test admission_gate_test.cc LIBS recognition_service)
-recog_add_test(server_server_test server_test.cc LIBS recognition_service)
+recog_add_test(server_heap_test heap_test.cc LIBS recognition_service)
 recog_add_test(server_service_test service_test.cc
   LIBS recognition_test_server recognition_health_proto opencv_imgproc opencv_calib3d)
 recog_add_test(server_end_to_end_test end_to_end_test.cc

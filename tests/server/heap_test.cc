@@ -1,4 +1,4 @@
-#include "server/server.h"
+#include "server/heap.h"
 
 #include <malloc.h>
 
@@ -31,19 +31,24 @@ int MallocArenas() {
   return heaps;
 }
 
-// glibc gives each new thread that allocates an arena of its own, up to 8 a core; after Start
-// the threads alive at once share at most one a core.
-TEST(RecognitionServerTest, StartCapsMallocArenasAtOneACore) {
-  if (std::getenv("MALLOC_ARENA_MAX") != nullptr) {
-    GTEST_SKIP() << "MALLOC_ARENA_MAX is set, and Start leaves the choice to it";
-  }
-  server::ServerOptions options;
-  options.address = "127.0.0.1:0";
-  options.service.log_rpcs = false;
-  absl::StatusOr<std::unique_ptr<server::RecognitionServer>> started =
-      server::RecognitionServer::Start(options);
-  ASSERT_TRUE(started.ok()) << started.status();
+// A buffer of a 640x480 RGB frame (900 KiB) comes from the heap, not from a mapping of its own
+// that would be handed back to the kernel when freed (glibc's default above 128 KiB).
+TEST(ConfigureHeapForServing, KeepsImageBuffersInTheHeap) {
+  server::ConfigureHeapForServing();
+  const size_t mapped = mallinfo2().hblks;
+  void* frame = std::malloc(640 * 480 * 3);
+  ASSERT_NE(frame, nullptr);
+  EXPECT_EQ(mallinfo2().hblks, mapped);
+  std::free(frame);
+}
 
+// glibc gives each new thread that allocates an arena of its own, up to 8 a core; with the
+// serving settings the threads alive at once share at most one a core.
+TEST(ConfigureHeapForServing, CapsMallocArenasAtOneACore) {
+  if (std::getenv("MALLOC_ARENA_MAX") != nullptr) {
+    GTEST_SKIP() << "MALLOC_ARENA_MAX is set, and the settings leave the choice to it";
+  }
+  server::ConfigureHeapForServing();
   constexpr int kThreads = 8;
   std::latch allocated(kThreads);
   std::latch counted(1);
