@@ -48,8 +48,8 @@ add_library(recog_bench_track STATIC
 target_include_directories(recog_bench_track PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(recog_bench_track
   PUBLIC recognition_vision_tracking opencv_core absl::status absl::statusor
-  PRIVATE recognition_service recognition_store recognition_proto gRPC::grpc++ opencv_imgproc
-          opencv_imgcodecs opencv_calib3d opencv_rapid absl::strings absl::str_format)
+  PRIVATE recog_bench_planar recognition_service recognition_store recognition_proto gRPC::grpc++
+          opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_rapid absl::strings absl::str_format)
 
 # The hand-eye suite: our three methods against every method of OpenCV's calibrateHandEye.
 add_library(recog_bench_handeye STATIC

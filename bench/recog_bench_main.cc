@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "bench/em_runner.h"
 #include "bench/handeye_runner.h"
 #include "bench/planar_report.h"
@@ -36,6 +37,8 @@ constexpr std::string_view kUsage =
     "                         [--no-synthetic] [--no-stream] [--principal-point-offset PX]\n"
     "                         [--frame-step N] [--extra-levels-after-drop N]\n"
     "                         [--seed N]\n"
+    "       recog-bench stream [--json FILE] [--dataset DIR] [--shared-data DIR] [--quick]\n"
+    "                          [--principal-point-offset PX]\n"
     "       recog-bench handeye [--json FILE] [--shared-data DIR] [--trials N]\n"
     "       recog-bench snake [--json FILE] [--quick] [--shared-data DIR] [--picture FILE]\n"
     "                         [--seed N]\n"
@@ -76,8 +79,12 @@ constexpr std::string_view kUsage =
     "the ground truth, one thread each, on every --dataset (default\n"
     "tracking/teabox_blender) and on rendered box sequences (smooth, fast_motion,\n"
     "motion_blur, illumination, partial_occlusion, full_occlusion); then TrackStream end to\n"
-    "end (1 and 4 streams, frames sent as fast as the stream takes them, and one stream with\n"
-    "losses, its detections in the frame's turn and in the background).\n"
+    "end, what `stream` runs alone: a loopback server over a temp store, the face learned with\n"
+    "its CAD model, the sequence sent forwards and backwards from frame 1's ground truth; one\n"
+    "stream at 240 fps, 4 at 60 fps each (in step, then staggered), floods (frames as fast as\n"
+    "the stream takes them; memory over a flood and one twice as long), and one stream with a\n"
+    "busy texture over the frame now and then, its detections in the frame's turn and beside\n"
+    "the tracking (the default).\n"
     "  --dataset DIR       a teabox-layout folder (repeatable)\n"
     "  --principal-point-offset PX  added to the datasets' cx, cy (default -0.5: Blender\n"
     "                      writes the image centre in pixel-corner coordinates)\n"
@@ -87,6 +94,7 @@ constexpr std::string_view kUsage =
     "  --frame-step N      every Nth frame to the trackers, those between dropped (a stream\n"
     "                      behind its camera; ours is told how many, rapid is not)\n"
     "  --extra-levels-after-drop N  ours' TrackSessionOptions field of that name\n"
+    "stream takes --dataset (its first), --principal-point-offset and --quick as track does.\n"
     "\n"
     "ppf: our shape recogniser (RecognizeShape, default options) and OpenCV's\n"
     "PPF3DDetector(0.05, 0.05) + match(1/40, 0.05) + ICP(100, 0.005, 2.5, 8) on its top 2\n"
@@ -294,13 +302,22 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
                 });
 }
 
-int RunTrack(const std::vector<std::string_view>& args) {
+// `track`, or with stream_only `stream`: the tracking suites, then TrackStream end to end; or
+// TrackStream alone.
+int RunTrack(const std::vector<std::string_view>& args, bool stream_only) {
   bench::TrackBenchOptions options;
   std::string json_path;
   std::string shared = DefaultSharedData();
   bool stream = true;
+  const auto tracking_only = [](std::string_view a) {
+    return a == "--no-synthetic" || a == "--no-stream" || a == "--seed" || a == "--frame-step" ||
+           a == "--extra-levels-after-drop";
+  };
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string_view a = args[i];
+    if (stream_only && tracking_only(a)) {
+      return Usage(std::string(a) + " belongs to track, not to stream");
+    }
     if (a == "--help" || a == "-h") {
       std::cout << kUsage;
       return 0;
@@ -318,10 +335,22 @@ int RunTrack(const std::vector<std::string_view>& args) {
       if (a == "--json") json_path = v;
       if (a == "--dataset") options.datasets.push_back(v);
       if (a == "--shared-data") shared = v;
-      if (a == "--seed") options.synthetic_seed = std::atoi(v.c_str());
-      if (a == "--frame-step") options.frame_step = std::atoi(v.c_str());
+      // The counts: --seed >= 0, --frame-step >= 1, --extra-levels-after-drop >= 0.
+      int n = 0;
+      const bool count = absl::SimpleAtoi(v, &n);
+      if (a == "--seed") {
+        if (!count || n < 0) return Usage("--seed: a whole number >= 0, not " + v);
+        options.synthetic_seed = n;
+      }
+      if (a == "--frame-step") {
+        if (!count || n < 1) return Usage("--frame-step: a whole number >= 1, not " + v);
+        options.frame_step = n;
+      }
       if (a == "--extra-levels-after-drop") {
-        options.extra_levels_after_drop = std::atoi(v.c_str());
+        if (!count || n < 0) {
+          return Usage("--extra-levels-after-drop: a whole number >= 0, not " + v);
+        }
+        options.extra_levels_after_drop = n;
       }
       if (a == "--principal-point-offset") {
         char* end = nullptr;
@@ -335,10 +364,14 @@ int RunTrack(const std::vector<std::string_view>& args) {
   if (options.datasets.empty()) {
     options.datasets.push_back(shared + "/tracking/teabox_blender");
   }
-  absl::StatusOr<bench::TrackBenchResult> result = bench::RunTrackBench(options, std::cout);
-  if (!result.ok()) {
-    std::cerr << "recog-bench: " << result.status() << "\n";
-    return 1;
+  bench::TrackBenchResult result;
+  if (!stream_only) {
+    absl::StatusOr<bench::TrackBenchResult> tracked = bench::RunTrackBench(options, std::cout);
+    if (!tracked.ok()) {
+      std::cerr << "recog-bench: " << tracked.status() << "\n";
+      return 1;
+    }
+    result = *std::move(tracked);
   }
   std::optional<bench::StreamFigures> figures;
   if (stream) {
@@ -351,8 +384,9 @@ int RunTrack(const std::vector<std::string_view>& args) {
     figures = *s;
   }
   if (json_path.empty()) return 0;
+  if (stream_only) return WriteJson(json_path, bench::StreamBenchJson(*figures));
   return WriteJson(json_path,
-                   bench::TrackBenchJson(*result, figures.has_value() ? &*figures : nullptr));
+                   bench::TrackBenchJson(result, figures.has_value() ? &*figures : nullptr));
 }
 
 int RunSnake(const std::vector<std::string_view>& args, const std::string& command) {
@@ -481,7 +515,8 @@ int main(int argc, char** argv) {
   }
   if (args[0] == "planar") return RunPlanar({args.begin() + 1, args.end()}, command);
   if (args[0] == "ppf") return RunPpf({args.begin() + 1, args.end()}, command);
-  if (args[0] == "track") return RunTrack({args.begin() + 1, args.end()});
+  if (args[0] == "track") return RunTrack({args.begin() + 1, args.end()}, false);
+  if (args[0] == "stream") return RunTrack({args.begin() + 1, args.end()}, true);
   if (args[0] == "handeye") return RunHandEye({args.begin() + 1, args.end()}, command);
   if (args[0] == "snake") return RunSnake({args.begin() + 1, args.end()}, command);
   if (args[0] == "em") return RunEm({args.begin() + 1, args.end()}, command);

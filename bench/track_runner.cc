@@ -398,6 +398,48 @@ void FiguresJson(JsonWriter& json, const TrackFigures& f) {
   json.EndArray();
 }
 
+// Writes the object "stream" of `stream`'s figures.
+void StreamJson(JsonWriter& json, const StreamFigures& stream) {
+  json.BeginObject("stream")
+      .IntField("frames_per_stream", stream.frames_per_stream)
+      .NumberField("fps_one_stream", stream.fps_one_stream)
+      .NumberField("fps_per_stream_4", stream.fps_per_stream_4);
+  // Keys "[server_]p50_latency_ms[_4[_staggered]]" and the same for p99.
+  const auto latency = [&json](const char* side, const char* run, const LatencyMs& l) {
+    json.NumberField(absl::StrCat(side, "p50_latency_ms", run), l.p50)
+        .NumberField(absl::StrCat(side, "p99_latency_ms", run), l.p99);
+  };
+  latency("", "", stream.latency);
+  latency("", "_4", stream.latency_4);
+  latency("", "_4_staggered", stream.latency_4_staggered);
+  latency("server_", "", stream.server_latency);
+  latency("server_", "_4", stream.server_latency_4);
+  latency("server_", "_4_staggered", stream.server_latency_4_staggered);
+  json.NumberField("paced_fps", kPacedFps)
+      .IntField("dropped_frames", static_cast<long long>(stream.dropped_frames))
+      .IntField("flood_answers", stream.flood_answers)
+      .IntField("flood_tracked", stream.flood_tracked)
+      .NumberField("rss_growth_first_flood_mb", stream.rss_growth_first_flood_mb)
+      .IntField("tracked_fraction_pct", stream.tracked_fraction_pct)
+      .NumberField("rss_growth_mb", stream.rss_growth_mb);
+  latency("server_", "_flood", stream.flood_server_latency);
+  json.IntField("flood_in_frame_answers", stream.flood_in_frame_answers)
+      .IntField("flood_in_frame_tracked", stream.flood_in_frame_tracked);
+  latency("server_", "_flood_in_frame", stream.flood_in_frame_server_latency);
+  for (const bool background : {false, true}) {
+    const LossFigures& f = background ? stream.losses_background : stream.losses_inline;
+    json.BeginObject(background ? "losses_background_detection" : "losses_inline_detection");
+    latency("", "", f.latency);
+    latency("server_", "", f.server_latency);
+    json.IntField("answers", f.answers)
+        .IntField("tracked_while_hidden", f.tracked_while_hidden)
+        .NumberField("recovery_frames_mean", f.recovery_frames_mean)
+        .IntField("recovery_frames_max", f.recovery_frames_max)
+        .EndObject();
+  }
+  json.EndObject();
+}
+
 }  // namespace
 
 absl::StatusOr<TrackBenchResult> RunTrackBench(const TrackBenchOptions& options,
@@ -457,46 +499,7 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     if (s.name.rfind("full_occlusion", 0) == 0) recovery = s.recovery_frames;
   }
   json.IntField("recovery_frames", recovery);
-  if (stream != nullptr) {
-    json.BeginObject("stream")
-        .IntField("frames_per_stream", stream->frames_per_stream)
-        .NumberField("fps_one_stream", stream->fps_one_stream)
-        .NumberField("fps_per_stream_4", stream->fps_per_stream_4);
-    // Keys "[server_]p50_latency_ms[_4[_staggered]]" and the same for p99.
-    const auto latency = [&json](const char* side, const char* run, const LatencyMs& l) {
-      json.NumberField(absl::StrCat(side, "p50_latency_ms", run), l.p50)
-          .NumberField(absl::StrCat(side, "p99_latency_ms", run), l.p99);
-    };
-    latency("", "", stream->latency);
-    latency("", "_4", stream->latency_4);
-    latency("", "_4_staggered", stream->latency_4_staggered);
-    latency("server_", "", stream->server_latency);
-    latency("server_", "_4", stream->server_latency_4);
-    latency("server_", "_4_staggered", stream->server_latency_4_staggered);
-    json.NumberField("paced_fps", kPacedFps)
-        .IntField("dropped_frames", static_cast<long long>(stream->dropped_frames))
-        .IntField("flood_answers", stream->flood_answers)
-        .IntField("flood_tracked", stream->flood_tracked)
-        .NumberField("rss_growth_first_flood_mb", stream->rss_growth_first_flood_mb)
-        .IntField("tracked_fraction_pct", stream->tracked_fraction_pct)
-        .NumberField("rss_growth_mb", stream->rss_growth_mb);
-    latency("server_", "_flood", stream->flood_server_latency);
-    json.IntField("flood_in_frame_answers", stream->flood_in_frame_answers)
-        .IntField("flood_in_frame_tracked", stream->flood_in_frame_tracked);
-    latency("server_", "_flood_in_frame", stream->flood_in_frame_server_latency);
-    for (const bool background : {false, true}) {
-      const LossFigures& f = background ? stream->losses_background : stream->losses_inline;
-      json.BeginObject(background ? "losses_background_detection" : "losses_inline_detection");
-      latency("", "", f.latency);
-      latency("server_", "", f.server_latency);
-      json.IntField("answers", f.answers)
-          .IntField("tracked_while_hidden", f.tracked_while_hidden)
-          .NumberField("recovery_frames_mean", f.recovery_frames_mean)
-          .IntField("recovery_frames_max", f.recovery_frames_max)
-          .EndObject();
-    }
-    json.EndObject();
-  }
+  if (stream != nullptr) StreamJson(json, *stream);
   json.BeginArray("sequences");
   for (const TrackSequenceResult& s : result.sequences) {
     json.BeginObject().StringField("name", s.name).IntField("recovery_frames", s.recovery_frames);
@@ -514,6 +517,14 @@ std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* 
     json.EndObject().EndObject();
   }
   json.EndArray().EndObject();
+  return json.str();
+}
+
+std::string StreamBenchJson(const StreamFigures& stream) {
+  JsonWriter json;
+  json.BeginObject().StringField("suite", "stream");
+  StreamJson(json, stream);
+  json.EndObject();
   return json.str();
 }
 

@@ -133,6 +133,10 @@ absl::StatusOr<StreamFigures> RunStreamBench(const TrackBenchOptions& options,
 // recovery, every sequence under "sequences", and `stream` when given.
 std::string TrackBenchJson(const TrackBenchResult& result, const StreamFigures* stream);
 
+// `recog-bench stream`'s summary: {"suite": "stream", "stream": {...}}, the object TrackBenchJson
+// writes under "stream".
+std::string StreamBenchJson(const StreamFigures& stream);
+
 }  // namespace bench
 
 #endif  // RECOGNITION_BENCH_TRACK_RUNNER_H_

@@ -5,3 +5,4 @@ recog_add_test(snake_scenes_test snake_scenes_test.cc LIBS recog_bench_snake ope
 recog_add_test(ppf_primitives_test ppf_primitives_test.cc LIBS recog_bench_ppf)
 recog_add_test(planar_eval_test planar_eval_test.cc LIBS recog_bench_planar)
 recog_add_test(planar_report_test planar_report_test.cc LIBS recog_bench_planar)
+recog_add_test(track_report_test track_report_test.cc LIBS recog_bench_track protobuf::libprotobuf)
