@@ -7,12 +7,13 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "bench/em_runner.h"
 #include "bench/handeye_runner.h"
 #include "bench/planar_report.h"
@@ -193,6 +194,15 @@ int Report(const absl::StatusOr<Result>& result, Print print, const std::string&
   return WriteJson(json_path, json(*result));
 }
 
+// `v` as a whole number from `min` to `max`; nullopt for anything else.
+std::optional<int> ParseCount(std::string_view v, int min,
+                              int max = std::numeric_limits<int>::max()) {
+  int n = 0;
+  const auto [end, error] = std::from_chars(v.data(), v.data() + v.size(), n);
+  if (error != std::errc() || end != v.data() + v.size() || n < min || n > max) return std::nullopt;
+  return n;
+}
+
 std::filesystem::path DefaultSharedData() {
   if (const char* env = std::getenv("RECOG_SHARED_DATA"); env != nullptr && *env != '\0')
     return env;
@@ -276,13 +286,9 @@ int RunPpf(const std::vector<std::string_view>& args, const std::string& command
         pipelines.emplace_back(v);
       }
       if (a == "--absent-scenes") {
-        const int max = bench::kMaxAbsentScenes;
-        int n = -1;
-        const auto [end, error] = std::from_chars(v.data(), v.data() + v.size(), n);
-        if (error != std::errc() || end != v.data() + v.size() || n < 0 || n > max) {
-          return Usage("--absent-scenes is 0 to " + std::to_string(max));
-        }
-        options.absent_scenes = n;
+        const std::optional<int> n = ParseCount(v, 0, bench::kMaxAbsentScenes);
+        if (!n) return Usage("--absent-scenes is 0 to " + std::to_string(bench::kMaxAbsentScenes));
+        options.absent_scenes = *n;
       }
       if (a == "--units") {
         if (v != "mm" && v != "m") return Usage("--units is mm or m");
@@ -335,22 +341,16 @@ int RunTrack(const std::vector<std::string_view>& args, bool stream_only) {
       if (a == "--json") json_path = v;
       if (a == "--dataset") options.datasets.push_back(v);
       if (a == "--shared-data") shared = v;
-      // The counts: --seed >= 0, --frame-step >= 1, --extra-levels-after-drop >= 0.
-      int n = 0;
-      const bool count = absl::SimpleAtoi(v, &n);
-      if (a == "--seed") {
-        if (!count || n < 0) return Usage("--seed: a whole number >= 0, not " + v);
-        options.synthetic_seed = n;
-      }
-      if (a == "--frame-step") {
-        if (!count || n < 1) return Usage("--frame-step: a whole number >= 1, not " + v);
-        options.frame_step = n;
-      }
-      if (a == "--extra-levels-after-drop") {
-        if (!count || n < 0) {
-          return Usage("--extra-levels-after-drop: a whole number >= 0, not " + v);
+      // Counts, each with the least it may be.
+      if (a == "--seed" || a == "--frame-step" || a == "--extra-levels-after-drop") {
+        const int min = a == "--frame-step" ? 1 : 0;
+        const std::optional<int> n = ParseCount(v, min);
+        if (!n) {
+          return Usage(absl::StrCat(std::string(a), ": a whole number >= ", min, ", not ", v));
         }
-        options.extra_levels_after_drop = n;
+        if (a == "--seed") options.synthetic_seed = *n;
+        if (a == "--frame-step") options.frame_step = *n;
+        if (a == "--extra-levels-after-drop") options.extra_levels_after_drop = *n;
       }
       if (a == "--principal-point-offset") {
         char* end = nullptr;
@@ -406,7 +406,11 @@ int RunSnake(const std::vector<std::string_view>& args, const std::string& comma
       if (a == "--json") json_path = v;
       if (a == "--shared-data") shared = v;
       if (a == "--picture") options.picture = v;
-      if (a == "--seed") options.seed = std::atoi(v.c_str());
+      if (a == "--seed") {
+        const std::optional<int> n = ParseCount(v, 0);
+        if (!n) return Usage("--seed: a whole number >= 0, not " + v);
+        options.seed = *n;
+      }
     } else {
       return Usage("unknown argument " + std::string(a));
     }
@@ -462,8 +466,9 @@ int RunHandEye(const std::vector<std::string_view>& args, const std::string& com
       if (a == "--json") json_path = v;
       if (a == "--shared-data") options.shared_data = v;
       if (a == "--trials") {
-        options.noise_trials = std::atoi(v.c_str());
-        if (options.noise_trials < 1) return Usage("--trials: a count >= 1");
+        const std::optional<int> n = ParseCount(v, 1);
+        if (!n) return Usage("--trials: a count >= 1");
+        options.noise_trials = *n;
       }
     } else {
       return Usage("unknown argument " + std::string(a));

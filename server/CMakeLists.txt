@@ -4,8 +4,8 @@ add_library(recognition_service STATIC
   camera_input.cc
   contour_tracker.cc
   grpc_status.cc
-  heap.cc
   hand_eye_calibration.cc
+  heap.cc
   image_input.cc
   model_cache.cc
   model_family.cc

@@ -12,8 +12,8 @@ namespace server {
 //   the default, 3 ms with these);
 // - caps the malloc arenas at one a core, unless MALLOC_ARENA_MAX is set: glibc gives threads an
 //   arena each, up to 8 a core, and each keeps what was freed in it. A stream's detections run on
-//   threads of their own, and a flooded server grew by 172 MB over 22,000 frames, by 4 MB with
-//   the cap (docs/results.md, TrackStream).
+//   threads of their own: over the stream bench's second flood (2,000 frames) a server grew by
+//   13-110 MB, by 0.4-6.7 MB with the cap (docs/results.md, TrackStream).
 void ConfigureHeapForServing();
 
 }  // namespace server

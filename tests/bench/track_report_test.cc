@@ -26,7 +26,8 @@ TEST(TrackReport, StreamAloneWritesTheSameStreamObjectAsTrack) {
   const google::protobuf::Struct alone = Parsed(StreamBenchJson(figures));
   EXPECT_EQ(alone.fields().at("suite").string_value(), "stream");
   const google::protobuf::Struct& stream = alone.fields().at("stream").struct_value();
-  for (const char* key : {"fps_one_stream", "fps_per_stream_4", "p99_latency_ms", "dropped_frames"}) {
+  for (const char* key :
+       {"fps_one_stream", "fps_per_stream_4", "p99_latency_ms", "dropped_frames"}) {
     EXPECT_TRUE(stream.fields().contains(key)) << key;
   }
   EXPECT_EQ(stream.fields().at("p99_latency_ms").number_value(), 1.9);
